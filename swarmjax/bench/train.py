@@ -1,0 +1,11 @@
+"""train benchmark (not built yet)."""
+
+from swarmjax.errors import SwarmjaxError
+
+
+def add_arguments(parser) -> None:
+    pass
+
+
+def run(args) -> dict:
+    raise SwarmjaxError("`swarmjax bench train` is not built yet")
