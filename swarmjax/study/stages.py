@@ -1,0 +1,82 @@
+"""Resumable multi-stage studies: each stage writes into its own folder and is skipped once done.
+
+A stage is done when ``DIR/<stage>/done.json`` exists; it holds the stage's summary (anything
+JSON-serialisable, such as paths of what it wrote and measured timings). Re-running a study with the
+same ``DIR`` and the same configuration reuses finished stages; a different configuration is an
+error rather than a silent mix of two studies. A stage that fails is named in the error, and
+what earlier stages wrote stays where it is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from swarmjax.errors import SwarmjaxError
+from swarmjax.io import write_json
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage:
+    """One step of a study: ``run(folder, results)`` returns the stage summary.
+
+    ``results`` maps the names of earlier stages to their summaries.
+    """
+
+    name: str
+    title: str
+    run: Callable[[Path, dict[str, Any]], dict[str, Any]]
+
+
+def run_stages(
+    out: str | Path,
+    stages: Sequence[Stage],
+    config: dict[str, Any],
+    *,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Run ``stages`` in order under ``out``; returns ``{stage: summary}`` with ``seconds`` each.
+
+    Raises:
+        SwarmjaxError: ``out`` holds a study with another configuration, or a stage failed.
+    """
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    config_path = root / "study.json"
+    if config_path.exists():
+        previous = json.loads(config_path.read_text())
+        if previous != json.loads(json.dumps(config)):
+            raise SwarmjaxError(
+                f"{str(root)!r} holds a study with another configuration ({config_path}); use a new --out"
+            )
+    else:
+        write_json(config_path, config)
+
+    results: dict[str, Any] = {}
+    for k, stage in enumerate(stages, 1):
+        folder = root / stage.name
+        done = folder / "done.json"
+        prefix = f"[{k}/{len(stages)}] {stage.title}"
+        if done.exists():
+            results[stage.name] = json.loads(done.read_text())
+            log(f"{prefix}: done earlier ({results[stage.name].get('seconds', 0):.1f} s), reused")
+            continue
+        log(f"{prefix} ...")
+        folder.mkdir(parents=True, exist_ok=True)
+        t0 = time.perf_counter()
+        try:
+            summary = stage.run(folder, results)
+        except SwarmjaxError as err:
+            raise SwarmjaxError(f"stage {stage.name!r} failed: {err} (earlier stages are kept in {root})") from None
+        except Exception as err:  # noqa: BLE001 - report which stage broke, keep what is done
+            raise SwarmjaxError(
+                f"stage {stage.name!r} failed with {type(err).__name__}: {err} (earlier stages are kept in {root})"
+            ) from err
+        summary = dict(summary, seconds=time.perf_counter() - t0)
+        write_json(done, summary)
+        results[stage.name] = summary
+        log(f"{prefix}: {summary['seconds']:.1f} s")
+    return results

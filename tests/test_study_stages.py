@@ -1,0 +1,47 @@
+"""Resumable studies: finished stages are reused, a failure names its stage and keeps earlier work."""
+
+import json
+
+import pytest
+
+from swarmjax.errors import SwarmjaxError
+from swarmjax.study.stages import Stage, run_stages
+
+
+def _stages(calls, fail_at=None):
+    def make(name):
+        def run(folder, results):
+            calls.append(name)
+            if name == fail_at:
+                raise RuntimeError("boom")
+            (folder / "out.txt").write_text(name)
+            return {"seen": sorted(results)}
+
+        return Stage(name, name.upper(), run)
+
+    return [make(n) for n in ("a", "b", "c")]
+
+
+def test_stages_run_once_and_are_reused(tmp_path):
+    calls = []
+    res = run_stages(tmp_path, _stages(calls), {"preset": "x"}, log=lambda s: None)
+    assert calls == ["a", "b", "c"] and res["c"]["seen"] == ["a", "b"]
+    res2 = run_stages(tmp_path, _stages(calls), {"preset": "x"}, log=lambda s: None)
+    assert calls == ["a", "b", "c"] and res2 == res
+
+
+def test_failure_names_stage_and_keeps_earlier(tmp_path):
+    calls = []
+    with pytest.raises(SwarmjaxError, match="stage 'b' failed with RuntimeError: boom"):
+        run_stages(tmp_path, _stages(calls, fail_at="b"), {}, log=lambda s: None)
+    assert (tmp_path / "a" / "done.json").exists() and not (tmp_path / "b" / "done.json").exists()
+    calls.clear()
+    run_stages(tmp_path, _stages(calls), {}, log=lambda s: None)
+    assert calls == ["b", "c"]  # a is reused
+
+
+def test_other_configuration_is_refused(tmp_path):
+    run_stages(tmp_path, [], {"preset": "quick"}, log=lambda s: None)
+    with pytest.raises(SwarmjaxError, match="another configuration"):
+        run_stages(tmp_path, [], {"preset": "paper"}, log=lambda s: None)
+    assert json.loads((tmp_path / "study.json").read_text()) == {"preset": "quick"}
