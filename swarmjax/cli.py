@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Sequence
 
@@ -40,8 +41,25 @@ def _version() -> str:
     return __version__
 
 
+def enable_compilation_cache() -> None:
+    """Keep XLA's compiled programs on disk, so a second ``swarmjax`` run skips most compilation.
+
+    ``SWARMJAX_CACHE_DIR`` picks the folder (default ``~/.cache/swarmjax/jax``); ``off`` disables it.
+    Benchmarks never use it: they report compilation time honestly.
+    """
+    path = os.environ.get("SWARMJAX_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "swarmjax", "jax"))
+    if path.strip().lower() in ("", "0", "off", "none"):
+        return
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.command != "bench":
+        enable_compilation_cache()
     try:
         return int(args.func(args) or 0)
     except SwarmjaxError as err:
