@@ -1,11 +1,147 @@
-"""env benchmark (not built yet)."""
+"""env: decision steps/s of vmapped random-policy rollouts vs the Gymnasium adapter, one env at a time.
 
+Every row runs ``steps`` decisions of ``batch`` auto-resetting environments (train bank, random
+valid actions) inside one jitted ``lax.scan``; the compile is excluded and the best of ``repeat``
+timed calls counts. The sequential baseline steps the same mission through
+:class:`swarmjax.env.gym.SwarmGymEnv` from Python. Map-size rows repeat a fixed batch on
+procedural cities padded to ``N_max`` nodes.
+"""
+
+from __future__ import annotations
+
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from swarmjax.bench.common import device_info, timed
 from swarmjax.errors import SwarmjaxError
+
+DEFAULT_BATCHES = (1, 4, 16, 64, 256, 1024, 4096, 16384)
+DEFAULT_MAP_SIZES = (64, 128, 256, 512)
 
 
 def add_arguments(parser) -> None:
-    pass
+    parser.add_argument("--batches", default=",".join(map(str, DEFAULT_BATCHES)), help="comma-separated batch sizes")
+    parser.add_argument("--steps", type=int, default=32, help="decisions per environment per timed call")
+    parser.add_argument("--repeat", type=int, default=2, help="timed calls per row (best counts)")
+    parser.add_argument("--sequential-steps", type=int, default=300, help="Gymnasium steps for the baseline")
+    parser.add_argument(
+        "--map-sizes", default=",".join(map(str, DEFAULT_MAP_SIZES)), help="N_max of procedural maps ('' to skip)"
+    )
+    parser.add_argument("--map-batch", type=int, default=1024, help="batch size of the map-size rows")
+    parser.add_argument("--dt", type=float, default=None, help="longest tick in seconds (EnvConfig.dt; 1e9 = pure events)")
+
+
+def _ints(text: str, flag: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise SwarmjaxError(f"{flag} takes comma-separated integers, got {text!r}") from None
+    if any(v < 1 for v in values):
+        raise SwarmjaxError(f"{flag} values must be positive")
+    return values
+
+
+def _state_bytes(state) -> int:
+    return int(sum(np.dtype(x.dtype).itemsize * int(np.prod(x.shape)) for x in jax.tree.leaves(state)
+                   if not jnp.issubdtype(x.dtype, jax.dtypes.prng_key)))
+
+
+def measure(city, config, batch: int, steps: int, repeat: int) -> dict:
+    """One row: steps/s, episodes/s and bytes of state per environment."""
+    from swarmjax.env import AutoResetWrapper, SwarmEnv, random_policy
+    from swarmjax.scenario.banks import scenario_bank
+
+    env = AutoResetWrapper(SwarmEnv(city, config, scenario_bank(city, config, "train").generator()))
+    params = env.default_params()
+
+    @jax.jit
+    def rollout(key):
+        k_reset, k_run = jax.random.split(key)
+        state, ts = jax.vmap(env.reset, in_axes=(0, None))(jax.random.split(k_reset, batch), params)
+
+        def body(carry, key):
+            state, ts = carry
+            action = jax.vmap(random_policy)(jax.random.split(key, batch), ts.observation)
+            state, ts = jax.vmap(env.step)(state, action)
+            return (state, ts), jnp.sum(ts.last())
+
+        (state, _), finished = jax.lax.scan(body, (state, ts), jax.random.split(k_run, steps))
+        return jnp.sum(finished), state
+
+    keys = iter(jax.random.split(jax.random.key(0), repeat + 1))
+    t0 = time.perf_counter()
+    _, state = jax.block_until_ready(rollout(next(keys)))
+    compile_s = time.perf_counter() - t0
+    best, (episodes, _) = timed(lambda: rollout(next(keys)), repeat=repeat)
+    return {
+        "batch": batch,
+        "steps_per_s": batch * steps / best,
+        "episodes_per_s": float(episodes) / best,
+        "seconds": best,
+        "compile_s": compile_s,
+        "state_bytes_per_env": _state_bytes(state) // batch,
+    }
+
+
+def sequential(city, config, steps: int) -> dict:
+    """Random valid actions through the Gymnasium adapter, one environment, from Python."""
+    from swarmjax.env.gym import SwarmGymEnv
+
+    env = SwarmGymEnv(city, config)
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    env.step(int(rng.choice(np.flatnonzero(env.action_masks()))))  # compile outside the timing
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, _, _ = env.step(int(rng.choice(np.flatnonzero(env.action_masks()))))
+        if terminated:
+            env.reset()
+    return {"steps_per_s": steps / (time.perf_counter() - t0), "steps": steps}
 
 
 def run(args) -> dict:
-    raise SwarmjaxError("`swarmjax bench env` is not built yet")
+    from swarmjax.env import EnvConfig
+    from swarmjax.maps import default_map
+    from swarmjax.maps.procedural import procedural_city
+
+    batches = _ints(args.batches, "--batches")
+    sizes = _ints(args.map_sizes, "--map-sizes")
+    if args.steps < 1 or args.repeat < 1 or args.sequential_steps < 1:
+        raise SwarmjaxError("--steps, --repeat and --sequential-steps must be at least 1")
+    city, info = default_map()
+    config = EnvConfig() if args.dt is None else EnvConfig(dt=args.dt)
+    rows = []
+    for b in batches:
+        rows.append(measure(city, config, b, args.steps, args.repeat))
+        if not args.json:
+            r = rows[-1]
+            print(f"batch {b:6d}: {r['steps_per_s']:11.0f} steps/s {r['episodes_per_s']:10.0f} episodes/s"
+                  f"  ({r['state_bytes_per_env']} B state/env, compile {r['compile_s']:.1f} s)", flush=True)
+    seq = sequential(city, config, args.sequential_steps)
+    best = max(rows, key=lambda r: r["steps_per_s"])
+    map_rows = []
+    for n in sizes:
+        side = max(2, int(np.sqrt(n * 0.9)) - 1)  # a (side+1)^2-node grid fits N_max after pruning
+        pcity, _ = procedural_city(0, blocks=(side, side), n_max=n, buildings_per_block=(1, 2))
+        row = measure(pcity, config, args.map_batch, max(4, args.steps // 4), 1)
+        map_rows.append({"n_max": n, "nodes": pcity.n_nodes, **row})
+        if not args.json:
+            print(f"N_max {n:4d} ({pcity.n_nodes} nodes), batch {args.map_batch}: {row['steps_per_s']:9.0f} steps/s, "
+                  f"{row['state_bytes_per_env']} B state/env", flush=True)
+    result = {
+        "rows": rows,
+        "sequential": seq,
+        "speedup": best["steps_per_s"] / seq["steps_per_s"],
+        "best_batch": best["batch"],
+        "map_sizes": map_rows,
+        "map": info.name,
+        "dt": config.dt,
+        "device": device_info(),
+    }
+    if not args.json:
+        print(f"sequential (Gymnasium, one env): {seq['steps_per_s']:.0f} steps/s; best batch {best['batch']}: "
+              f"{best['steps_per_s']:.0f} steps/s = {result['speedup']:.0f}x on {result['device']['summary']}")
+    return result

@@ -1,8 +1,70 @@
-"""`swarmjax evaluate`: not built yet."""
+"""``swarmjax evaluate (RUN | --policy random|greedy)``: success, reward, survival, completion time.
 
-from swarmjax.commands import not_built
+Prints a short table, or with ``--json`` one JSON object with the SPEC section 7 keys. ``--replay``
+draws one greedy/random episode of the first bank scenario to a PNG.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from swarmjax.errors import SwarmjaxError
 
 
 def register(sub) -> None:
-    p = sub.add_parser("evaluate", help="(not built yet)")
-    p.set_defaults(func=not_built("evaluate", "see the open issues"))
+    p = sub.add_parser("evaluate", help="evaluate a policy on the train or test scenarios")
+    # A trained RUN directory is the training engineer's; the argument is reserved here.
+    p.add_argument("run", nargs="?", metavar="RUN", help="a training run directory (not built yet)")
+    p.add_argument("--policy", choices=("random", "greedy"), help="a baseline policy instead of a RUN")
+    p.add_argument("--map", metavar="MAP.npz", help="a compiled map (default: the embedded one)")
+    p.add_argument("--scenarios", choices=("test", "train"), default="test")
+    p.add_argument("--episodes", type=int, default=250, help="episodes per seed (default 250)")
+    p.add_argument("--seeds", type=int, default=5, help="independent seeds for the 95%% intervals (default 5)")
+    p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
+    p.add_argument("--replay", metavar="OUT.png", help="also draw one episode of the first scenario")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.run is not None:
+        raise SwarmjaxError("evaluating a training RUN is not built yet; use --policy random|greedy")
+    if args.policy is None:
+        raise SwarmjaxError("give a RUN directory or --policy random|greedy")
+    if args.episodes < 1 or args.seeds < 1:
+        raise SwarmjaxError("--episodes and --seeds must be at least 1")
+
+    import jax
+
+    from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy, random_policy
+    from swarmjax.maps import default_map, load_map
+    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.study.evaluate import evaluate
+
+    city, _ = load_map(args.map) if args.map else default_map()
+    config = EnvConfig()
+    bank = scenario_bank(city, config, args.scenarios)
+    env = SwarmEnv(city, config, bank.generator())
+    policy = {"random": random_policy, "greedy": greedy_policy}[args.policy]
+    result = evaluate(
+        env, policy, scenarios=bank, episodes=args.episodes, seeds=args.seeds, key=jax.random.key(args.seed)
+    )
+    result |= {"policy": args.policy, "scenarios": args.scenarios, "bank": bank.source}
+    if args.replay:
+        from swarmjax.env.render import play_episode, replay_png
+
+        trajectory = play_episode(env, policy, bank.generator().get(0), jax.random.key(args.seed))
+        replay_png(args.replay, city, trajectory, title=f"{args.policy} on {args.scenarios} scenario 0")
+        result["replay"] = args.replay
+    if args.json:
+        sys.stdout.write(json.dumps(result, indent=2) + "\n")
+    else:
+        ci = result["ci95"]
+        fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
+        sys.stdout.write(f"{args.policy} policy, {result['episodes']} episodes on the {args.scenarios} bank\n")
+        for name in ("success_rate", "reward_mean", "survival_rate", "completion_time_s"):
+            lo, hi = ci[name]
+            sys.stdout.write(f"  {name:18s} {fmt(result[name]):>9s}  95% CI [{fmt(lo)}, {fmt(hi)}]\n")
+    return 0

@@ -21,6 +21,8 @@ def register(sub) -> None:
     imp.add_argument("--crop", metavar="N,S,E,W", help="crop a local file to this bounding box")
     imp.add_argument("--consolidate", type=float, default=12.0, metavar="M",
                      help="merge intersections closer than M metres (0 keeps all; default 12)")
+    imp.add_argument("--oneway", action="store_true",
+                     help="respect one-way streets (default: rescue robots drive both ways)")
     imp.add_argument("--min-buildings", type=int, default=10, help="fail below this many buildings (default 10)")
     imp.add_argument("--n-max", type=int, help="pad the street graph to this many node slots")
     imp.add_argument("--out", required=True, help="where to write MAP.npz")
@@ -54,6 +56,7 @@ def _import(args: argparse.Namespace) -> int:
     opts = ImportOptions(
         bbox=parse_bbox(args.crop) if args.crop else None,
         consolidate_m=args.consolidate,
+        oneway=args.oneway,
         min_buildings=args.min_buildings,
         n_max=args.n_max,
     )

@@ -15,6 +15,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 from flax import struct
 
+from swarmjax.scenario.types import Scenario
+
 #: Talent vector layout: ``talents[TALENT_SEARCH]`` etc.
 TALENT_SEARCH, TALENT_CRUISE, TALENT_RANGE = 0, 1, 2
 TALENT_NAMES = ("search_speed", "cruise_speed_mps", "range_m")
@@ -108,3 +110,141 @@ class TimeStep:
 
     def last(self) -> jnp.ndarray:
         return self.step_type == LAST
+
+
+#: Platoon status (``Platoons.status``).
+IDLE, MOVING, SEARCHING, DEAD = 0, 1, 2, 3
+
+
+@struct.dataclass
+class Platoons:
+    """Every platoon slot, UAVs first (``P = U + G``); a point formation on the street graph.
+
+    A platoon is at ``node`` when ``status`` is IDLE or SEARCHING; while MOVING it is ``along``
+    metres down the street from ``node`` to ``nxt``. DEAD (no robots, no range or no health) is
+    final. Unused slots start DEAD with zero robots.
+
+    Attributes:
+        node: ``i32[P]`` last street node reached.
+        nxt: ``i32[P]`` next node on the route (``node`` when not moving).
+        along: ``f32[P]`` metres travelled from ``node`` towards ``nxt``.
+        status: ``i32[P]`` IDLE, MOVING, SEARCHING or DEAD.
+        goal: ``i32[P]`` suspect slot ordered (``-1`` before the first order).
+        path: ``i32[P]`` path class of the order (0 aggressive, 1 normal, 2 cautious).
+        robots: ``i32[P]`` robots alive.
+        range: ``f32[P]`` metres of range left.
+        health: ``f32[P]`` health in [0, 1] (UGVs lose it fighting; UAVs keep 1).
+    """
+
+    node: jnp.ndarray
+    nxt: jnp.ndarray
+    along: jnp.ndarray
+    status: jnp.ndarray
+    goal: jnp.ndarray
+    path: jnp.ndarray
+    robots: jnp.ndarray
+    range: jnp.ndarray
+    health: jnp.ndarray
+
+
+@struct.dataclass
+class Search:
+    """Search progress over the suspect slots, the hidden victim and the belief.
+
+    Attributes:
+        outdoor: ``f32[B]`` outdoor (UAV) progress in [0, 1].
+        indoor: ``f32[B]`` indoor (UGV) progress in [0, 1].
+        approach: ``f32[]`` progress in [0, 1] of the UGVs' approach once the victim is located.
+        u_out: ``f32[]`` outdoor progress at which the victim is seen (hidden, ~U(0, 1)).
+        u_in: ``f32[]`` indoor progress at which the victim is reached (hidden, ~U(0, 1)).
+        belief: ``f32[B]`` exact posterior that the victim is in each slot (sums to 1 over active).
+        detected: ``bool[]`` the victim's building is known.
+        rescued: ``bool[]`` a UGV platoon reached the victim.
+    """
+
+    outdoor: jnp.ndarray
+    indoor: jnp.ndarray
+    approach: jnp.ndarray
+    u_out: jnp.ndarray
+    u_in: jnp.ndarray
+    belief: jnp.ndarray
+    detected: jnp.ndarray
+    rescued: jnp.ndarray
+
+
+@struct.dataclass
+class Adversaries:
+    """Moving parts of the adversaries (their type, radius and patrol are in the scenario).
+
+    Attributes:
+        xy: ``f32[A, 2]`` current position.
+        leg: ``i32[A]`` index into the there-and-back patrol sequence of the waypoint last passed.
+        health: ``f32[A]`` in [0, 1]; a dynamic adversary at 0 is neutralised.
+        alive: ``bool[A]`` active and not neutralised.
+    """
+
+    xy: jnp.ndarray
+    leg: jnp.ndarray
+    health: jnp.ndarray
+    alive: jnp.ndarray
+
+
+@struct.dataclass
+class State:
+    """The whole simulator state of one episode (a pytree; batch with ``vmap``).
+
+    Attributes:
+        scenario: the mission (:class:`swarmjax.scenario.types.Scenario`), routes included.
+        talents: ``f32[3]`` UAV talents of this episode (search, cruise m/s, range m).
+        platoons: :class:`Platoons`.
+        search: :class:`Search`.
+        adversaries: :class:`Adversaries`.
+        robots_start: ``i32[]`` robots at the start of the mission.
+        range_start: ``f32[P]`` range at the start (for normalising the observation).
+        time: ``f32[]`` mission time in seconds.
+        acting: ``i32[]`` platoon slot that receives the next order.
+        done: ``bool[]`` the episode has ended.
+        steps: ``i32[]`` decisions taken so far.
+        key: PRNG key for the episode's randomness (adversary hits, the auto-reset).
+    """
+
+    scenario: Scenario
+    talents: jnp.ndarray
+    platoons: Platoons
+    search: Search
+    adversaries: Adversaries
+    robots_start: jnp.ndarray
+    range_start: jnp.ndarray
+    time: jnp.ndarray
+    acting: jnp.ndarray
+    done: jnp.ndarray
+    steps: jnp.ndarray
+    key: jnp.ndarray
+
+
+@struct.dataclass
+class ArraySpec:
+    """Shape and dtype of one array, with optional bounds (a Jumanji-like spec)."""
+
+    shape: tuple = struct.field(pytree_node=False)
+    dtype: object = struct.field(pytree_node=False)
+    name: str = struct.field(pytree_node=False, default="")
+    minimum: float | None = struct.field(pytree_node=False, default=None)
+    maximum: float | None = struct.field(pytree_node=False, default=None)
+
+    def generate_value(self) -> jnp.ndarray:
+        """A zero array of this spec (useful to initialise networks)."""
+        return jnp.zeros(self.shape, self.dtype)
+
+
+@struct.dataclass
+class DiscreteSpec:
+    """A scalar integer in ``[0, num_values)``."""
+
+    num_values: int = struct.field(pytree_node=False)
+    name: str = struct.field(pytree_node=False, default="action")
+    shape: tuple = struct.field(pytree_node=False, default=())
+    dtype: object = struct.field(pytree_node=False, default=jnp.int32)
+
+    def generate_value(self) -> jnp.ndarray:
+        return jnp.zeros((), jnp.int32)

@@ -56,6 +56,9 @@ class ImportOptions:
     Attributes:
         bbox: ``(north, south, east, west)`` in degrees to crop a file to, or ``None``.
         highways: the ``highway`` values kept as streets.
+        oneway: respect one-way streets. Off by default: rescue robots are not bound by traffic
+            rules (UAVs fly over the street graph, UGVs are emergency vehicles), and in central
+            Helsinki one-way streets leave the depot with a single way out.
         consolidate_m: merge intersections closer than this (osmnx), 0 to keep them all.
         max_entrance_m: drop buildings farther than this from every street node.
         min_area_m2: drop footprints smaller than this (kiosks, sheds: nobody searches them).
@@ -67,6 +70,7 @@ class ImportOptions:
 
     bbox: tuple[float, float, float, float] | None = None
     highways: frozenset[str] = STREET_HIGHWAYS
+    oneway: bool = False
     consolidate_m: float = 12.0
     max_entrance_m: float = 120.0
     min_area_m2: float = 40.0
@@ -259,8 +263,9 @@ def _present(value) -> bool:
     return value is not None and not (isinstance(value, float) and math.isnan(value))
 
 
-def _street_digraph(multigraph) -> nx.DiGraph:
-    """Collapse osmnx's MultiDiGraph to a DiGraph keeping the shortest parallel street."""
+def _street_digraph(multigraph, oneway: bool) -> nx.DiGraph:
+    """Collapse osmnx's MultiDiGraph to a DiGraph keeping the shortest parallel street; unless
+    ``oneway``, every street is made two-way."""
     g = nx.DiGraph()
     for u, data in multigraph.nodes(data=True):
         g.add_node(u, x=float(data["x"]), y=float(data["y"]))
@@ -268,8 +273,9 @@ def _street_digraph(multigraph) -> nx.DiGraph:
         if u == v:
             continue
         length = float(data.get("length", 0.0))
-        if not g.has_edge(u, v) or g[u][v]["length"] > length:
-            g.add_edge(u, v, length=length)
+        for a, b in ((u, v),) if oneway else ((u, v), (v, u)):
+            if not g.has_edge(a, b) or g[a][b]["length"] > length:
+                g.add_edge(a, b, length=length)
     return g
 
 
@@ -292,7 +298,7 @@ def _finish(multigraph, buildings_gdf, opts: ImportOptions, *, name: str, source
     if opts.consolidate_m > 0 and projected.number_of_nodes() > 1:
         projected = ox.consolidate_intersections(projected, tolerance=opts.consolidate_m, rebuild_graph=True)
     crs = projected.graph["crs"]
-    streets = _strong_core(_street_digraph(projected), opts)
+    streets = _strong_core(_street_digraph(projected, opts.oneway), opts)
     buildings = [b for b in _buildings_from_gdf(buildings_gdf, crs) if b.area >= opts.min_area_m2]
     city, names = compile_city(
         streets,

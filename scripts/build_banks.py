@@ -1,0 +1,192 @@
+"""Regenerate the shipped scenario banks for the embedded map: ``swarmjax/scenario/banks/{train,test}.npz``.
+
+* train: 30 scenarios drawn by the in-jit sampler (training ranges, the map's one depot), seeds
+  1000..1029, exactly what :func:`swarmjax.scenario.banks.scenario_bank` draws for other maps.
+* test: 40 handcrafted scenarios, 5 of each of 8 themes below, each built from a draw of the
+  harder ranges (seeds from 2000) and then edited so that the theme holds; every one carries a
+  line saying what makes it hard.
+
+Run from the repository root: ``python scripts/build_banks.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import numpy as np
+
+from swarmjax.env import EnvConfig
+from swarmjax.maps import default_map
+from swarmjax.scenario.banks import (
+    SPLITS,
+    _spec_arrays,
+    describe,
+    sample_bank,
+    save_bank,
+    shipped_bank_path,
+    validate_arrays,
+)
+from swarmjax.scenario.generator import HARD, ScenarioRanges, shortest_next_hops
+from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NONE, ADV_SMOKE, SPEC_FIELDS, Scenario
+
+
+def _route(next_hop: np.ndarray, a: int, b: int) -> list[int]:
+    nodes = [a]
+    while nodes[-1] != b and len(nodes) <= next_hop.shape[0]:
+        nodes.append(int(next_hop[nodes[-1], b]))
+    return nodes
+
+
+class Editor:
+    """Host-side edits of one scenario's spec arrays on the embedded map."""
+
+    def __init__(self, city, config: EnvConfig):
+        self.city, self.config = city, config
+        self.xy = np.asarray(city.node_xy)
+        self.edges = np.isfinite(np.asarray(city.edge_len)) & ~np.eye(city.n_max, dtype=bool)
+        self.next_hop = np.asarray(shortest_next_hops(city))
+        self.entrance = np.asarray(city.bld_entrance)
+        self.depot = int(city.depot)
+
+    def goal_entrance(self, s) -> int:
+        return int(self.entrance[s["bld"][s["goal"]]])
+
+    def free_slot(self, s, kind: int) -> int:
+        """An empty adversary slot, else one of a different kind, else the first."""
+        types = s["adv_type"]
+        for cond in (types == ADV_NONE, types != kind):
+            idx = np.flatnonzero(cond)
+            if idx.size:
+                return int(idx[0])
+        return 0
+
+    def place(self, s, slot: int, kind: int, nodes: list[int], radius: float, speed: float = 0.0):
+        k = self.config.patrol_len
+        nodes = (nodes + nodes[-1:] * k)[:k]
+        s["adv_type"][slot], s["adv_radius"][slot], s["adv_speed"][slot] = kind, radius, speed
+        s["patrol"][slot] = self.xy[nodes]
+
+    def patrol_from(self, start: int, rng) -> list[int]:
+        nodes = [start]
+        for _ in range(self.config.patrol_len - 1):
+            nbrs = np.flatnonzero(self.edges[nodes[-1]])
+            nodes.append(int(rng.choice(nbrs)))
+        return nodes
+
+    def far_from_depot(self, node: int, radius: float) -> bool:
+        """As the sampler keeps adversaries: clear of the streets out of the depot."""
+        gap = np.linalg.norm(self.xy[node] - self.xy[self.depot])
+        return bool(gap > max(radius + 30.0, HARD.depot_clearance))
+
+    def clear_of(self, node: int, s, radius: float) -> bool:
+        """The node is farther than ``radius`` from the depot and every active entrance."""
+        ent = self.entrance[s["bld"][s["bld_mask"]]]
+        d = np.linalg.norm(self.xy[np.r_[ent, self.depot]] - self.xy[node], axis=-1)
+        return bool((d > radius + 10.0).all())
+
+
+def _themes(ed: Editor):
+    """``(description, edit)`` pairs; ``edit(s, rng)`` returns False if the theme cannot hold."""
+
+    def bomb_on_route(s, rng):
+        route = _route(ed.next_hop, ed.depot, ed.goal_entrance(s))[1:-1]
+        ok = [n for n in route if ed.clear_of(n, s, 35.0) and ed.far_from_depot(n, 35.0)]
+        if not ok:
+            return False
+        ed.place(s, ed.free_slot(s, ADV_BOMB), ADV_BOMB, [int(rng.choice(ok))], 35.0)
+        return True
+
+    def farthest_goal(s, rng):
+        ent = ed.entrance[s["bld"]]
+        d = np.where(s["bld_mask"], np.linalg.norm(ed.xy[ent] - ed.xy[ed.depot], axis=-1), -1)
+        s["goal"] = int(np.argmax(d))
+        return True
+
+    def single_small_ugv(s, rng):
+        s["robots"][ed.config.n_uav :] = 0
+        s["robots"][ed.config.n_uav] = 2
+        return True
+
+    def one_uav_many_suspects(s, rng):
+        s["robots"][: ed.config.n_uav] = 0
+        s["robots"][0] = 3
+        return bool(s["bld_mask"].sum() == min(ed.config.n_bld, ed.city.n_buildings))
+
+    def patrols_at_goal(s, rng):
+        start = ed.goal_entrance(s)
+        for _ in range(2):
+            ed.place(s, ed.free_slot(s, ADV_DYNAMIC), ADV_DYNAMIC, ed.patrol_from(start, rng), 55.0, 2.0)
+        return ed.far_from_depot(start, 55.0)
+
+    def tight_time(s, rng):
+        s["t_max"] = 450.0
+        return True
+
+    def smoke_on_goal(s, rng):
+        start = ed.goal_entrance(s)
+        ed.place(s, ed.free_slot(s, ADV_SMOKE), ADV_SMOKE, [start], 70.0)
+        return ed.far_from_depot(start, 70.0)
+
+    return [
+        ("a bomb sits on the fastest road to the victim: aggressive UGV orders there end in a blast", bomb_on_route),
+        ("the victim is in the suspect farthest from the depot", farthest_goal),
+        ("a single UGV platoon of two robots: one loss and nobody can rescue", single_small_ugv),
+        ("one UAV platoon of three robots must sweep ten suspects", one_uav_many_suspects),
+        ("two dynamic adversaries patrol the victim's entrance", patrols_at_goal),
+        ("only 450 s to find and reach the victim", tight_time),
+        ("smoke over the victim's entrance: UAVs slowed and cautious routes cut off", smoke_on_goal),
+    ]
+
+
+def build_test_bank(city, config: EnvConfig):
+    ed = Editor(city, config)
+    themes = _themes(ed)
+    full = dataclasses.replace(HARD, smoke=(2, 2), bombs=(2, 2), dynamic=(2, 2))
+    per_theme = SPLITS["test"][0] // (len(themes) + 1)
+    rng = np.random.default_rng(0)
+    specs, descriptions = [], []
+    seed = SPLITS["test"][1]
+    for text, edit in themes:
+        made = 0
+        while made < per_theme:
+            draw = _spec_arrays(sample_bank(city, config, HARD, 1, seed))
+            seed += 1
+            s = {k: v[0].copy() for k, v in draw.items()}
+            if not edit(s, rng):
+                continue
+            specs.append(s)
+            descriptions.append(text)
+            made += 1
+    # The eighth theme: every adversary slot filled (2 smoke, 2 bombs, 2 dynamic).
+    extra = _spec_arrays(sample_bank(city, config, full, SPLITS["test"][0] - len(specs), seed))
+    for i in range(extra["goal"].shape[0]):
+        specs.append({k: v[i] for k, v in extra.items()})
+        descriptions.append("every adversary slot is used: two smoke clouds, two bombs, two patrols")
+    arrays = {k: np.stack([s[k] for s in specs]) for k in SPEC_FIELDS}
+    validate_arrays(arrays, city, config, "handcrafted test bank")
+    return arrays, descriptions
+
+
+def main() -> None:
+    city, _ = default_map()
+    config = EnvConfig()
+    size, seed = SPLITS["train"]
+    train = sample_bank(city, config, ScenarioRanges(), size, seed)
+    train_arrays = _spec_arrays(train)
+    save_bank(
+        shipped_bank_path("train"), city, config, train,
+        [describe(train_arrays, i, config) for i in range(size)], "train",
+    )
+    arrays, descriptions = build_test_bank(city, config)
+    zeros = {"route_dist": np.zeros(1, np.float32), "route_next": np.zeros(1, np.int32)}
+    save_bank(
+        shipped_bank_path("test"), city, config, Scenario(**arrays, **zeros),
+        [f"{d} ({describe(arrays, i, config)})" for i, d in enumerate(descriptions)], "test",
+    )
+    print(f"wrote {shipped_bank_path('train')} ({size}) and {shipped_bank_path('test')} ({len(descriptions)})")
+
+
+if __name__ == "__main__":
+    jax.config.update("jax_platforms", "cpu")
+    main()

@@ -1,0 +1,162 @@
+"""Mission replay pictures: the map, each platoon's route, adversaries, suspects and the goal.
+
+:func:`play_episode` runs one episode on the host (jitted steps) and records each order's route;
+:func:`replay_png` draws it with matplotlib (Agg backend, no display needed).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import jax
+import numpy as np
+
+from swarmjax.env.types import DEAD
+from swarmjax.io import atomic_path
+from swarmjax.maps.citymap import CityMap
+from swarmjax.scenario.routes import PATH_CLASSES
+from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_SMOKE
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectory:
+    """One played episode, as host arrays.
+
+    Attributes:
+        routes: per platoon slot, a list of ``(path_class, [node, ...])`` legs in order.
+        dead: ``bool[P]`` platoons that ended non-functional.
+        n_uav: UAV slots (the first ones).
+        scenario: the scenario's arrays (numpy), routes included.
+        success, time_s, reward, survival: the outcome.
+        decisions: decisions taken.
+    """
+
+    routes: list
+    dead: np.ndarray
+    n_uav: int
+    scenario: dict
+    success: bool
+    time_s: float
+    reward: float
+    survival: float
+    decisions: int
+
+
+def _leg(route_next: np.ndarray, cls: int, start: int, slot: int, stop: int | None) -> list[int]:
+    nodes = [start]
+    while len(nodes) <= route_next.shape[1]:
+        nxt = int(route_next[cls, nodes[-1], slot])
+        if nxt < 0 or nxt == nodes[-1] or nodes[-1] == stop:
+            break
+        nodes.append(nxt)
+    return nodes
+
+
+def play_episode(env, policy, scenario, key: jax.Array, params=None, max_steps: int = 500) -> Trajectory:
+    """Play ``scenario`` to the end with ``policy(key, obs) -> action``, recording every order."""
+    params = env.default_params() if params is None else params
+    reset, step, act = jax.jit(env.reset_to), jax.jit(env.step), jax.jit(policy)
+    k_reset, key = jax.random.split(key)
+    state, ts = reset(k_reset, params, scenario)
+    route_next = np.asarray(scenario.route_next)
+    orders: list[tuple[int, int, int, int]] = []
+    for _ in range(max_steps):
+        if bool(state.done):
+            break
+        key, sub = jax.random.split(key)
+        action = act(sub, ts.observation)
+        who = int(state.acting)
+        node = int(state.platoons.node[who])
+        state, ts = step(state, action)
+        # The executed order (a masked-out action is replaced by the environment).
+        orders.append((who, int(state.platoons.path[who]), node, int(state.platoons.goal[who])))
+    status = np.asarray(state.platoons.status)
+    final_node = np.asarray(state.platoons.node)
+    routes: list[list] = [[] for _ in range(status.shape[0])]
+    last_order = {who: i for i, (who, *_rest) in enumerate(orders)}
+    for i, (who, cls, node, slot) in enumerate(orders):
+        stop = int(final_node[who]) if (last_order[who] == i and status[who] == DEAD) else None
+        routes[who].append((cls, _leg(route_next, cls, node, slot, stop)))
+    return Trajectory(
+        routes=routes,
+        dead=status == DEAD,
+        n_uav=env.config.n_uav,
+        scenario={f.name: np.asarray(getattr(scenario, f.name)) for f in dataclasses.fields(scenario)},
+        success=bool(state.search.rescued),
+        time_s=float(state.time),
+        reward=float(env.final_reward(state)),
+        survival=float(env.survival(state)),
+        decisions=int(state.steps),
+    )
+
+
+def replay_png(path: str | os.PathLike, city: CityMap, trajectory: Trajectory, title: str = "") -> None:
+    """Draw ``trajectory`` on ``city`` and write a PNG atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    xy = np.asarray(city.node_xy)
+    edges = np.argwhere(np.isfinite(np.asarray(city.edge_len)) & ~np.eye(city.n_max, dtype=bool))
+    sc = trajectory.scenario
+    fig, ax = plt.subplots(figsize=(9, 8), dpi=110)
+    ax.plot(*np.stack([xy[edges[:, 0]], xy[edges[:, 1]]], axis=1).transpose(2, 1, 0), color="0.82", lw=1.2, zorder=1)
+    bmask = np.asarray(city.bld_mask)
+    ax.scatter(*np.asarray(city.bld_xy)[bmask].T, s=14, marker="s", color="0.65", zorder=2, label="buildings")
+
+    styles = {ADV_SMOKE: ("smoke", "0.45"), ADV_BOMB: ("bomb", "crimson"), ADV_DYNAMIC: ("dynamic", "darkorange")}
+    seen = set()
+    for j, kind in enumerate(sc["adv_type"]):
+        if int(kind) not in styles:
+            continue
+        name, color = styles[int(kind)]
+        for k, wp in enumerate(sc["patrol"][j]):
+            if k and int(kind) != ADV_DYNAMIC:
+                break
+            label = name if name not in seen else None
+            seen.add(name)
+            ax.add_patch(Circle(wp, float(sc["adv_radius"][j]), color=color, alpha=0.18, zorder=2, label=label))
+        if int(kind) == ADV_DYNAMIC:
+            ax.plot(*sc["patrol"][j].T, color=color, lw=1.5, ls="--", zorder=3)
+        ax.scatter(*sc["patrol"][j][0], color=color, marker="X", s=60, zorder=5)
+
+    sus = np.asarray(city.bld_xy)[sc["bld"][sc["bld_mask"]]]
+    ax.scatter(*sus.T, s=90, facecolors="none", edgecolors="royalblue", lw=2, zorder=4, label="suspects")
+    goal = np.asarray(city.bld_xy)[sc["bld"][sc["goal"]]]
+    ax.scatter(*goal, s=260, marker="*", color="gold", edgecolors="k", zorder=6, label="victim (goal)")
+    depot = xy[int(sc["depot"])]
+    ax.scatter(*depot, s=120, marker="P", color="k", zorder=6, label="depot")
+
+    cmap_uav, cmap_ugv = plt.get_cmap("Blues"), plt.get_cmap("Greens")
+    u = trajectory.n_uav
+    for p, legs in enumerate(trajectory.routes):
+        if not legs:
+            continue
+        is_uav = p < u
+        color = (cmap_uav if is_uav else cmap_ugv)(0.55 + 0.4 * ((p if is_uav else p - u) / max(u, 1)))
+        offset = (p - len(trajectory.routes) / 2) * 2.5  # keep overlapping routes apart
+        for i, (cls, nodes) in enumerate(legs):
+            pts = xy[nodes] + offset
+            ls = {0: "-", 1: "-.", 2: ":"}[cls]
+            label = f"{'UAV' if is_uav else 'UGV'} {p if is_uav else p - u}" if i == 0 else None
+            ax.plot(*pts.T, color=color, lw=2.4, ls=ls, zorder=4, label=label)
+        if trajectory.dead[p]:
+            ax.scatter(*(xy[legs[-1][1][-1]] + offset), marker="x", color="k", s=80, zorder=7)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    outcome = "rescued" if trajectory.success else "failed"
+    sub = (
+        f"{outcome} at {trajectory.time_s:.0f} s, reward {trajectory.reward:.2f}, survival "
+        f"{trajectory.survival:.0%}, {trajectory.decisions} decisions\nline style = path class "
+        f"({', '.join(f'{s} {n}' for s, n in zip(('solid', 'dash-dot', 'dotted'), PATH_CLASSES))}); x = lost platoon"
+    )
+    ax.set_title(f"{title}\n{sub}" if title else sub, fontsize=9)
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.85, ncol=2)
+    fig.tight_layout()
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp)
+    plt.close(fig)

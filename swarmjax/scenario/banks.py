@@ -1,0 +1,363 @@
+"""Scenario banks: building missions by hand, checking them, and the train/test bank files.
+
+A bank file (``.npz``) holds the stacked :data:`~swarmjax.scenario.types.SPEC_FIELDS` of ``S``
+scenarios, one-line descriptions and the fingerprint of the map it was built for; routes are
+recomputed (one batched Floyd-Warshall) when it is loaded. The package ships
+``banks/train.npz`` (30 scenarios, one depot) and ``banks/test.npz`` (40 handcrafted, harder ones)
+for the embedded map, written by ``scripts/build_banks.py``. For any other map,
+:func:`scenario_bank` draws banks of the same sizes deterministically from fixed seeds (the test
+bank from the harder :data:`~swarmjax.scenario.generator.HARD` ranges).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import zipfile
+from importlib.resources import files
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from swarmjax.env.config import EnvConfig
+from swarmjax.errors import SwarmjaxError
+from swarmjax.io import atomic_path
+from swarmjax.maps.citymap import CityMap
+from swarmjax.scenario.generator import (
+    HARD,
+    BankGenerator,
+    ScenarioRanges,
+    attach_routes,
+    sample_scenario,
+    shortest_next_hops,
+)
+from swarmjax.scenario.types import ADV_DYNAMIC, ADV_NAMES, ADV_NONE, SPEC_FIELDS, Scenario
+
+#: Version of the bank file layout.
+BANK_FORMAT_VERSION = 1
+#: Bank sizes per split, and the first seed of the deterministic banks for maps without files.
+SPLITS = {"train": (30, 1_000), "test": (40, 2_000)}
+
+# Compiled once per process (and per shapes / static config), shared by every bank built.
+_attach_all = jax.jit(jax.vmap(attach_routes, in_axes=(None, 0)))
+_draw_all = jax.jit(jax.vmap(sample_scenario, in_axes=(0, None, None, None, None)), static_argnums=(2, 3))
+
+_DTYPES = {
+    "depot": np.int32,
+    "bld": np.int32,
+    "bld_mask": np.bool_,
+    "goal": np.int32,
+    "adv_type": np.int32,
+    "adv_radius": np.float32,
+    "patrol": np.float32,
+    "adv_speed": np.float32,
+    "robots": np.int32,
+    "t_max": np.float32,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioBank:
+    """A stacked set of scenarios with routes, ready for :class:`BankGenerator`.
+
+    Attributes:
+        scenarios: :class:`Scenario` with a leading axis ``S``.
+        descriptions: one line per scenario saying what it is (for the test bank: what makes it hard).
+        split: ``"train"``, ``"test"`` or a free name.
+        source: where it came from (a file path or the seeds it was drawn from).
+    """
+
+    scenarios: Scenario
+    descriptions: tuple[str, ...]
+    split: str
+    source: str
+
+    def __len__(self) -> int:
+        return len(self.descriptions)
+
+    def generator(self) -> BankGenerator:
+        return BankGenerator(self.scenarios)
+
+
+def map_fingerprint(city: CityMap) -> str:
+    """A short hash of the map's geometry; a bank file only loads on the map it was built for."""
+    h = hashlib.sha1()
+    for field in ("node_xy", "edge_len", "bld_xy", "bld_entrance", "depot"):
+        h.update(np.ascontiguousarray(np.asarray(getattr(city, field))).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _spec_arrays(scenarios: Scenario) -> dict[str, np.ndarray]:
+    return {k: np.asarray(getattr(scenarios, k)).astype(_DTYPES[k]) for k in SPEC_FIELDS}
+
+
+def validate_arrays(arrays: dict[str, np.ndarray], city: CityMap, config: EnvConfig, source: str) -> None:
+    """Check stacked scenario arrays against the map and config; raise :class:`SwarmjaxError` if bad."""
+    s = arrays["goal"].shape[0] if arrays["goal"].ndim else 0
+    b, a, k, p = config.n_bld, config.n_adv, config.patrol_len, config.n_platoons
+    shapes = {
+        "depot": (s,),
+        "bld": (s, b),
+        "bld_mask": (s, b),
+        "goal": (s,),
+        "adv_type": (s, a),
+        "adv_radius": (s, a),
+        "patrol": (s, a, k, 2),
+        "adv_speed": (s, a),
+        "robots": (s, p),
+        "t_max": (s,),
+    }
+    for name, shape in shapes.items():
+        if arrays[name].shape != shape:
+            raise SwarmjaxError(
+                f"{source}: field {name!r} has shape {arrays[name].shape}, expected {shape} "
+                f"(B={b} suspects, A={a} adversaries, K={k} waypoints, P={p} platoons); "
+                "was it built with another EnvConfig?"
+            )
+    if s == 0:
+        raise SwarmjaxError(f"{source}: the bank holds no scenarios")
+    node_mask, bld_mask = np.asarray(city.node_mask), np.asarray(city.bld_mask)
+    for i in range(s):
+        where = f"{source}: scenario {i}"
+        active = arrays["bld_mask"][i]
+        n_active = int(active.sum())
+        if n_active == 0 or not active[:n_active].all():
+            raise SwarmjaxError(f"{where}: the active suspect slots must be a non-empty prefix")
+        if n_active > int(bld_mask.sum()):
+            raise SwarmjaxError(
+                f"{where}: {n_active} suspects but the map has only {int(bld_mask.sum())} buildings"
+            )
+        idx = arrays["bld"][i][active]
+        if (idx < 0).any() or (idx >= bld_mask.shape[0]).any() or not bld_mask[np.clip(idx, 0, None)].all():
+            raise SwarmjaxError(f"{where}: a suspect is not a building of this map")
+        if len(set(idx.tolist())) != n_active:
+            raise SwarmjaxError(f"{where}: the same building is a suspect twice")
+        if not (0 <= arrays["goal"][i] < n_active):
+            raise SwarmjaxError(f"{where}: the goal slot {arrays['goal'][i]} is not an active suspect")
+        depot = int(arrays["depot"][i])
+        if not (0 <= depot < node_mask.shape[0] and node_mask[depot]):
+            raise SwarmjaxError(f"{where}: the depot {depot} is not a street node of this map")
+        types, on = arrays["adv_type"][i], arrays["adv_type"][i] != ADV_NONE
+        if ((types < 0) | (types >= len(ADV_NAMES))).any():
+            raise SwarmjaxError(f"{where}: adversary types must be 0..{len(ADV_NAMES) - 1} ({', '.join(ADV_NAMES)})")
+        if not (np.isfinite(arrays["adv_radius"][i]).all() and (arrays["adv_radius"][i][on] > 0).all()):
+            raise SwarmjaxError(f"{where}: every adversary needs a positive radius")
+        if not np.isfinite(arrays["patrol"][i]).all():
+            raise SwarmjaxError(f"{where}: an adversary waypoint is not finite")
+        speed = arrays["adv_speed"][i]
+        if not np.isfinite(speed).all() or (speed < 0).any() or (speed[types != ADV_DYNAMIC] != 0).any():
+            raise SwarmjaxError(f"{where}: speeds must be >= 0, and 0 for everything but dynamic adversaries")
+        robots = arrays["robots"][i]
+        if (robots < 0).any() or (robots > config.robots_max).any():
+            raise SwarmjaxError(f"{where}: robots per platoon must be 0 (unused) to {config.robots_max}")
+        if robots[config.n_uav :].sum() == 0:
+            raise SwarmjaxError(f"{where}: the scenario has zero UGV robots, so nobody can rescue the victim")
+        t_max = float(arrays["t_max"][i])
+        if not (np.isfinite(t_max) and t_max > 0):
+            raise SwarmjaxError(f"{where}: T_max must be a positive number of seconds, got {t_max}")
+
+
+def _with_routes(city: CityMap, arrays: dict[str, np.ndarray]) -> Scenario:
+    """Stacked :class:`Scenario` with routes from validated spec arrays (one batched Floyd-Warshall)."""
+    s, n, b = arrays["goal"].shape[0], city.n_max, arrays["bld"].shape[1]
+    stacked = Scenario(
+        **{k: jnp.asarray(v) for k, v in arrays.items()},
+        route_dist=jnp.zeros((s, 3, n, b), jnp.float32),
+        route_next=jnp.zeros((s, 3, n, b), jnp.int32),
+    )
+    return _attach_all(city, stacked)
+
+
+def make_scenario(
+    city: CityMap,
+    config: EnvConfig,
+    *,
+    suspects,
+    goal: int,
+    uav_robots=(4,),
+    ugv_robots=(4,),
+    adversaries=(),
+    t_max: float = 1200.0,
+    depot: int | None = None,
+) -> Scenario:
+    """Build one scenario by hand (for tests, situations and the handcrafted test bank).
+
+    Args:
+        suspects: map building indices of the suspects (at most ``B``).
+        goal: index into ``suspects`` of the victim's building.
+        uav_robots, ugv_robots: robots per active platoon (at most ``U`` and ``G`` entries).
+        adversaries: ``(type, waypoints, radius, speed)`` tuples; ``type`` is a name from
+            :data:`ADV_NAMES` or its number, ``waypoints`` a list of street-node indices (one for
+            a static adversary, up to ``K`` for a patrol).
+        t_max: mission time limit in seconds.
+        depot: start node; default the map's depot.
+
+    Raises:
+        SwarmjaxError: if the scenario is impossible on this map with this config.
+    """
+    b, a, k = config.n_bld, config.n_adv, config.patrol_len
+    if len(suspects) > b or len(uav_robots) > config.n_uav or len(ugv_robots) > config.n_ugv or len(adversaries) > a:
+        raise SwarmjaxError(
+            f"make_scenario: more suspects, platoons or adversaries than EnvConfig has slots (B={b}, "
+            f"U={config.n_uav}, G={config.n_ugv}, A={a})"
+        )
+    node_xy = np.asarray(city.node_xy)
+    arrays = {
+        "depot": np.array([int(city.depot) if depot is None else depot]),
+        "bld": np.zeros((1, b)),
+        "bld_mask": np.zeros((1, b), bool),
+        "goal": np.array([goal]),
+        "adv_type": np.zeros((1, a)),
+        "adv_radius": np.zeros((1, a)),
+        "patrol": np.zeros((1, a, k, 2)),
+        "adv_speed": np.zeros((1, a)),
+        "robots": np.zeros((1, config.n_platoons)),
+        "t_max": np.array([t_max]),
+    }
+    arrays["bld"][0, : len(suspects)] = suspects
+    arrays["bld_mask"][0, : len(suspects)] = True
+    arrays["robots"][0, : len(uav_robots)] = uav_robots
+    arrays["robots"][0, config.n_uav : config.n_uav + len(ugv_robots)] = ugv_robots
+    for j, (kind, waypoints, radius, speed) in enumerate(adversaries):
+        waypoints = list(waypoints)
+        if not 1 <= len(waypoints) <= k:
+            raise SwarmjaxError(f"make_scenario: adversary {j} needs 1 to {k} waypoints, got {len(waypoints)}")
+        arrays["adv_type"][0, j] = ADV_NAMES.index(kind) if isinstance(kind, str) else kind
+        arrays["adv_radius"][0, j] = radius
+        arrays["adv_speed"][0, j] = speed
+        # Pad a short patrol by repeating its last waypoint (it then turns back there).
+        padded = waypoints + waypoints[-1:] * (k - len(waypoints))
+        arrays["patrol"][0, j] = node_xy[padded]
+    arrays = {name: v.astype(_DTYPES[name]) for name, v in arrays.items()}
+    validate_arrays(arrays, city, config, "make_scenario")
+    return jax.tree.map(lambda x: x[0], _with_routes(city, arrays))
+
+
+def sample_bank(city: CityMap, config: EnvConfig, ranges: ScenarioRanges, size: int, seed: int) -> Scenario:
+    """``size`` scenarios drawn by the in-jit sampler from seeds ``seed .. seed + size - 1`` (routes attached)."""
+    ranges.validate(config, city)
+    keys = jax.vmap(jax.random.key)(jnp.arange(seed, seed + size))
+    return _attach_all(city, _draw_all(keys, city, config, ranges, shortest_next_hops(city)))
+
+
+def describe(arrays: dict[str, np.ndarray], i: int, config: EnvConfig) -> str:
+    """A one-line summary of scenario ``i`` (counts of suspects, platoons, adversaries, time)."""
+    types = arrays["adv_type"][i]
+    robots = arrays["robots"][i]
+    uav, ugv = robots[: config.n_uav], robots[config.n_uav :]
+    advs = ", ".join(f"{int((types == t).sum())} {ADV_NAMES[t]}" for t in range(1, len(ADV_NAMES)))
+    return (
+        f"{int(arrays['bld_mask'][i].sum())} suspects; {int((uav > 0).sum())} UAV / {int((ugv > 0).sum())} UGV "
+        f"platoons ({int(robots.sum())} robots); {advs}; T_max {float(arrays['t_max'][i]):.0f} s"
+    )
+
+
+def save_bank(
+    path: str | os.PathLike, city: CityMap, config: EnvConfig, scenarios: Scenario, descriptions, split: str
+) -> None:
+    """Write a bank file atomically (routes are not stored; they are recomputed on load)."""
+    arrays = _spec_arrays(scenarios)
+    validate_arrays(arrays, city, config, str(path))
+    if len(descriptions) != arrays["goal"].shape[0]:
+        raise SwarmjaxError("save_bank: one description per scenario is needed")
+    meta = {
+        "format_version": BANK_FORMAT_VERSION,
+        "split": split,
+        "map_fingerprint": map_fingerprint(city),
+        "descriptions": list(descriptions),
+    }
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez_compressed(tmp, meta=np.array(json.dumps(meta)), **arrays)
+
+
+def _read_bank_file(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
+    """``(meta, arrays)`` of a bank file; raise :class:`SwarmjaxError` if it is not one."""
+    if not path.is_file():
+        raise SwarmjaxError(f"scenario bank {str(path)!r} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {name: z[name] for name in z.files}
+        meta = json.loads(str(data.pop("meta")))
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as err:
+        raise SwarmjaxError(f"{str(path)!r} is not a swarmjax scenario bank (.npz with meta): {err}") from None
+    if meta.get("format_version") != BANK_FORMAT_VERSION:
+        raise SwarmjaxError(
+            f"{str(path)!r} has bank format {meta.get('format_version')}, this swarmjax reads "
+            f"{BANK_FORMAT_VERSION}; rebuild it with scripts/build_banks.py"
+        )
+    return meta, data
+
+
+def load_bank(path: str | os.PathLike, city: CityMap, config: EnvConfig) -> ScenarioBank:
+    """Read and check a bank file for ``city``; raise :class:`SwarmjaxError` if it is unusable."""
+    p = Path(path)
+    meta, data = _read_bank_file(p)
+    missing = [name for name in SPEC_FIELDS if name not in data]
+    if missing:
+        raise SwarmjaxError(f"{str(p)!r} is not a scenario bank: missing {', '.join(missing)}")
+    if meta.get("map_fingerprint") != map_fingerprint(city):
+        raise SwarmjaxError(f"{str(p)!r} was built for another map; rebuild it for this one")
+    try:
+        arrays = {name: data[name].astype(_DTYPES[name]) for name in SPEC_FIELDS}
+    except (TypeError, ValueError) as err:
+        raise SwarmjaxError(f"{str(p)!r}: a field has the wrong type: {err}") from None
+    validate_arrays(arrays, city, config, str(p))
+    descriptions = tuple(meta.get("descriptions", ()))
+    if len(descriptions) != arrays["goal"].shape[0]:
+        raise SwarmjaxError(f"{str(p)!r}: expected one description per scenario")
+    return ScenarioBank(_with_routes(city, arrays), descriptions, meta.get("split", p.stem), str(p))
+
+
+def shipped_bank_path(split: str) -> Path:
+    """Where the package keeps the bank file of ``split`` for the embedded map."""
+    return Path(str(files("swarmjax.scenario") / "banks" / f"{split}.npz"))
+
+
+def scenario_bank(city: CityMap, config: EnvConfig, split: str) -> ScenarioBank:
+    """The ``train`` or ``test`` bank for ``city``: the shipped file if it was built for this map
+    (and this config's slot counts), else a deterministic draw of the same size."""
+    if split not in SPLITS:
+        raise SwarmjaxError(f"unknown scenario split {split!r}; use one of {', '.join(SPLITS)}")
+    path = shipped_bank_path(split)
+    if path.is_file() and config_matches_shipped(config):
+        meta, _ = _read_bank_file(path)
+        if meta.get("map_fingerprint") == map_fingerprint(city):
+            return load_bank(path, city, config)
+    size, seed = SPLITS[split]
+    ranges = HARD if split == "test" else ScenarioRanges()
+    ranges = _fit_ranges(ranges, config, city)
+    scenarios = sample_bank(city, config, ranges, size, seed)
+    arrays = _spec_arrays(scenarios)
+    descriptions = tuple(describe(arrays, i, config) for i in range(size))
+    return ScenarioBank(scenarios, descriptions, split, f"sampled: seeds {seed}..{seed + size - 1}")
+
+
+def config_matches_shipped(config: EnvConfig) -> bool:
+    """The shipped files use the default slot counts."""
+    default = EnvConfig()
+    fields = ("n_uav", "n_ugv", "n_bld", "n_adv", "patrol_len")
+    return all(getattr(config, f) == getattr(default, f) for f in fields) and config.robots_max >= default.robots_max
+
+
+def _fit_ranges(ranges: ScenarioRanges, config: EnvConfig, city: CityMap) -> ScenarioRanges:
+    """Clip a distribution's counts to the slots of ``config`` and the buildings of ``city``."""
+    clip = lambda r, hi: (min(r[0], hi), min(r[1], hi))  # noqa: E731
+    n_sus = min(config.n_bld, city.n_buildings)
+    adv_room = config.n_adv
+    smoke = clip(ranges.smoke, adv_room)
+    bombs = clip(ranges.bombs, max(adv_room - smoke[1], 0))
+    dynamic = clip(ranges.dynamic, max(adv_room - smoke[1] - bombs[1], 0))
+    return dataclasses.replace(
+        ranges,
+        suspects=clip(ranges.suspects, n_sus),
+        uav_platoons=clip(ranges.uav_platoons, config.n_uav),
+        ugv_platoons=(max(1, min(ranges.ugv_platoons[0], config.n_ugv)), min(ranges.ugv_platoons[1], config.n_ugv)),
+        robots=clip(ranges.robots, config.robots_max),
+        smoke=smoke,
+        bombs=bombs,
+        dynamic=dynamic,
+    )

@@ -1,0 +1,97 @@
+"""The environment API: jit vs eager, vmap vs a Python loop, determinism, no retracing, specs.
+
+(The auto-reset wrapper is checked inside the invariant scan of ``test_env_invariants``.)"""
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy
+from swarmjax.maps.procedural import procedural_city
+from swarmjax.scenario.banks import sample_bank
+from swarmjax.scenario.generator import BankGenerator, ScenarioRanges
+
+
+@pytest.fixture(scope="module")
+def setup():
+    city, _ = procedural_city(5)
+    config = EnvConfig()
+    bank = BankGenerator(sample_bank(city, config, ScenarioRanges(), 6, seed=11))
+    env = SwarmEnv(city, config, bank)
+    return env, bank, jax.jit(env.reset), jax.jit(env.step)
+
+
+def _play(reset, step, key, params, n):
+    state, ts = reset(key, params)
+    out = [ts]
+    for _ in range(n):
+        state, ts = step(state, greedy_policy(None, ts.observation))
+        out.append(ts)
+    return state, out
+
+
+def _assert_trees_close(a, b):
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        if jnp.issubdtype(x.dtype, jax.dtypes.prng_key):
+            x, y = jax.random.key_data(x), jax.random.key_data(y)
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-5, atol=1e-5)
+
+
+def test_jit_matches_eager(setup):
+    env, _, reset, step = setup
+    key, params = jax.random.key(0), env.default_params()
+    jit_state, jit_ts = _play(reset, step, key, params, 1)
+    with jax.disable_jit():
+        eager_state, eager_ts = _play(env.reset, env.step, key, params, 1)
+    _assert_trees_close(jit_state, eager_state)
+    _assert_trees_close(jit_ts, eager_ts)
+
+
+def test_vmap_matches_python_loop(setup):
+    env, _, reset, step = setup
+    keys = jax.random.split(jax.random.key(1), 3)
+    talents = jnp.stack([env.default_params().talents * s for s in (0.8, 1.0, 1.1)])
+    params = jax.vmap(lambda t: env.default_params().replace(talents=t))(talents)
+    vreset, vstep = jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
+    policy = jax.vmap(greedy_policy, in_axes=(None, 0))
+    batch_state, ts = vreset(keys, params)
+    for _ in range(5):
+        batch_state, ts = vstep(batch_state, policy(None, ts.observation))
+    for i in range(3):
+        single, _ = _play(reset, step, keys[i], jax.tree.map(lambda x: x[i], params), 5)
+        _assert_trees_close(single, jax.tree.map(lambda x: x[i], batch_state))
+
+
+def test_same_key_same_episode(setup):
+    env, _, reset, step = setup
+    a, _ = _play(reset, step, jax.random.key(7), env.default_params(), 30)
+    b, _ = _play(reset, step, jax.random.key(7), env.default_params(), 30)
+    _assert_trees_close(a, b)
+    c, _ = _play(reset, step, jax.random.key(8), env.default_params(), 30)
+    assert not np.array_equal(np.asarray(a.search.u_out), np.asarray(c.search.u_out))
+
+
+def test_no_retracing_when_scenarios_change(setup):
+    env, bank, _, _ = setup
+
+    @jax.jit
+    @chex.assert_max_traces(n=1)
+    def episode_start(key, scenario):
+        state, ts = env.reset_to(key, env.default_params(), scenario)
+        return env.step(state, jnp.argmax(ts.observation.action_mask))
+
+    for i in range(bank.num_scenarios):
+        state, _ = episode_start(jax.random.key(i), bank.get(i))
+        assert int(state.scenario.goal) == int(bank.bank.goal[i])
+
+
+def test_specs_match_observations(setup):
+    env, _, reset, _ = setup
+    _, ts = reset(jax.random.key(2), env.default_params())
+    spec = env.observation_spec()
+    for s, x in zip(jax.tree.leaves(spec, is_leaf=lambda n: hasattr(n, "shape") and hasattr(n, "name")), jax.tree.leaves(ts.observation)):
+        assert s.shape == x.shape and jnp.dtype(s.dtype) == x.dtype, s.name
+    assert env.action_spec().num_values == env.num_actions == 3 * env.config.n_bld
+    assert ts.first() and bool(jnp.any(ts.observation.action_mask))

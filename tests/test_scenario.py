@@ -1,0 +1,185 @@
+"""Scenario sampling, banks and their files, and the errors bad input gets."""
+
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from swarmjax.env import EnvConfig, SwarmEnv
+from swarmjax.errors import SwarmjaxError
+from swarmjax.maps.procedural import procedural_city
+from swarmjax.scenario.banks import (
+    SPLITS,
+    _spec_arrays,
+    load_bank,
+    make_scenario,
+    save_bank,
+    scenario_bank,
+    shipped_bank_path,
+    validate_arrays,
+)
+from swarmjax.scenario.generator import ScenarioRanges, ScenarioSampler
+from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NONE
+
+
+@pytest.fixture(scope="module")
+def city():
+    return procedural_city(1)[0]
+
+
+@pytest.fixture(scope="module")
+def banks(city):
+    config = EnvConfig()
+    return {split: scenario_bank(city, config, split) for split in SPLITS}
+
+
+def test_sampled_scenarios_are_valid(city, banks):
+    """The deterministic banks are draws of the in-jit sampler (sample_scenario + attach_routes)."""
+    config = EnvConfig()
+    for bank in banks.values():
+        arrays = _spec_arrays(bank.scenarios)
+        validate_arrays(arrays, city, config, "sampler")  # raises on any invalid draw
+        # Every suspect is reachable on the aggressive class from the depot.
+        assert np.isfinite(np.asarray(bank.scenarios.route_dist)[:, 0, int(city.depot)][arrays["bld_mask"]]).all()
+        # Patrols only move dynamic adversaries; empty slots stay empty.
+        assert (arrays["adv_speed"][arrays["adv_type"] != ADV_DYNAMIC] == 0).all()
+        assert (arrays["adv_radius"][arrays["adv_type"] == ADV_NONE] == 0).all()
+        assert (arrays["robots"][:, config.n_uav :] > 0).any(axis=1).all()
+
+
+def test_banks_have_their_sizes_and_are_deterministic(city, banks):
+    for split, (size, _) in SPLITS.items():
+        assert len(banks[split]) == size == banks[split].scenarios.goal.shape[0]
+        again = scenario_bank(city, EnvConfig(), split)
+        for a, b in zip(jax.tree.leaves(banks[split].scenarios), jax.tree.leaves(again.scenarios)):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_train_and_test_are_disjoint_and_test_is_harder(banks):
+    def keys(bank):
+        a = _spec_arrays(bank.scenarios)
+        return {(tuple(a["bld"][i]), int(a["goal"][i]), tuple(a["adv_type"][i])) for i in range(len(bank))}
+
+    assert not keys(banks["train"]) & keys(banks["test"])
+    train, test = _spec_arrays(banks["train"].scenarios), _spec_arrays(banks["test"].scenarios)
+    assert test["robots"].sum(1).mean() < train["robots"].sum(1).mean()
+    assert (test["adv_type"] != ADV_NONE).sum(1).mean() > (train["adv_type"] != ADV_NONE).sum(1).mean()
+    assert test["t_max"].mean() < train["t_max"].mean()
+    assert all(banks["test"].descriptions)
+
+
+def test_shipped_banks_load_on_the_embedded_map():
+    from swarmjax.maps import default_map
+
+    if not shipped_bank_path("test").is_file():
+        pytest.skip("bank files not built yet (scripts/build_banks.py)")
+    city, _ = default_map()
+    for split, (size, _) in SPLITS.items():
+        bank = scenario_bank(city, EnvConfig(), split)
+        assert len(bank) == size and bank.source.endswith(f"{split}.npz")
+    assert len(set(scenario_bank(city, EnvConfig(), "train").scenarios.depot.tolist())) == 1
+
+
+def test_bank_file_round_trip(city, banks, tmp_path):
+    path = tmp_path / "bank.npz"
+    bank = banks["test"]
+    save_bank(path, city, EnvConfig(), bank.scenarios, bank.descriptions, "test")
+    loaded = load_bank(path, city, EnvConfig())
+    assert loaded.descriptions == bank.descriptions
+    for a, b in zip(jax.tree.leaves(loaded.scenarios), jax.tree.leaves(bank.scenarios)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def _corrupt(city, bank, tmp_path, **changes):
+    arrays = _spec_arrays(bank.scenarios)
+    for name, fn in changes.items():
+        arrays[name] = fn(arrays[name].copy())
+    path = tmp_path / "bad.npz"
+    import json
+
+    from swarmjax.scenario.banks import BANK_FORMAT_VERSION, map_fingerprint
+
+    meta = {"format_version": BANK_FORMAT_VERSION, "map_fingerprint": map_fingerprint(city),
+            "descriptions": list(bank.descriptions), "split": "test"}
+    np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
+    return path
+
+
+def _set(index, value):
+    def fn(x):
+        x[index] = value
+        return x
+
+    return fn
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"t_max": _set(0, -5.0)}, "T_max must be a positive"),
+        ({"robots": _set((0, slice(4, None)), 0)}, "zero UGV robots"),
+        ({"goal": _set(0, 9)}, "goal slot"),
+        ({"bld": _set((0, 1), -3)}, "not a building"),
+        ({"adv_radius": _set((0, slice(None)), -1.0)}, "positive radius"),
+        ({"robots": lambda x: x[:, :5]}, "shape"),
+    ],
+)
+def test_bad_bank_files_raise_clear_errors(city, banks, tmp_path, changes, message):
+    path = _corrupt(city, banks["test"], tmp_path, **changes)
+    with pytest.raises(SwarmjaxError, match=message):
+        load_bank(path, city, EnvConfig())
+
+
+def test_unreadable_or_foreign_bank_files(city, tmp_path):
+    junk = tmp_path / "junk.npz"
+    junk.write_text("not a zip")
+    with pytest.raises(SwarmjaxError, match="not a swarmjax scenario bank"):
+        load_bank(junk, city, EnvConfig())
+    with pytest.raises(SwarmjaxError, match="does not exist"):
+        load_bank(tmp_path / "missing.npz", city, EnvConfig())
+    other = procedural_city(9)[0]
+    bank = scenario_bank(other, EnvConfig(), "train")
+    save_bank(tmp_path / "other.npz", other, EnvConfig(), bank.scenarios, bank.descriptions, "train")
+    with pytest.raises(SwarmjaxError, match="another map"):
+        load_bank(tmp_path / "other.npz", city, EnvConfig())
+
+
+def test_impossible_configurations(city):
+    with pytest.raises(SwarmjaxError, match="n_ugv"):
+        EnvConfig(n_ugv=0)
+    with pytest.raises(SwarmjaxError, match="finite"):
+        SwarmEnv(city, EnvConfig()).make_params([float("nan"), 20.0, 5000.0])
+    with pytest.raises(SwarmjaxError, match="search speed"):
+        SwarmEnv(city, EnvConfig()).make_params([1.5, 20.0, 5000.0])
+    with pytest.raises(SwarmjaxError, match="dt"):
+        EnvConfig(dt=-1.0)
+    with pytest.raises(SwarmjaxError, match="robots_max"):
+        EnvConfig(robots_min=5, robots_max=3)
+    few = procedural_city(0, blocks=(2, 2), buildings_per_block=(1, 1))[0]
+    with pytest.raises(SwarmjaxError, match="suspect buildings but the map has only"):
+        SwarmEnv(few, EnvConfig())
+    with pytest.raises(SwarmjaxError, match="positive seconds"):
+        ScenarioSampler(city, EnvConfig(), ScenarioRanges(t_max=(-10.0, 5.0)))
+    with pytest.raises(SwarmjaxError, match="at least one UGV"):
+        ScenarioSampler(city, EnvConfig(), ScenarioRanges(ugv_platoons=(0, 2)))
+    with pytest.raises(SwarmjaxError, match="slots"):
+        make_scenario(city, EnvConfig(), suspects=list(range(11)), goal=0)
+    with pytest.raises(SwarmjaxError, match="zero UGV robots"):
+        make_scenario(city, EnvConfig(), suspects=[0, 1], goal=0, ugv_robots=())
+    with pytest.raises(SwarmjaxError, match="the same building"):
+        make_scenario(city, EnvConfig(), suspects=[0, 0], goal=0)
+    assert make_scenario(city, EnvConfig(), suspects=[0, 1], goal=1, adversaries=[("bomb", [3], 30.0, 0.0)]).adv_type[0] == ADV_BOMB
+
+
+def test_cli_bad_map_is_one_error_line(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_text("garbage")
+    proc = subprocess.run(
+        [sys.executable, "-m", "swarmjax.cli", "evaluate", "--policy", "random", "--map", str(bad)],
+        capture_output=True,
+        text=True,
+    )
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
