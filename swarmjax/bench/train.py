@@ -1,11 +1,114 @@
-"""train benchmark (not built yet)."""
+"""Training throughput: env steps/s of full PPO training (rollout + update), both modes, vs SB3.
 
-from swarmjax.errors import SwarmjaxError
+swarmjax's number counts everything one ``update`` does: the ``vmap``-ped rollout, GAE and the
+minibatch epochs, measured after compilation on an already-running batch of environments. The env
+share is the time of the same rollout with random actions and no network, over the time of a
+whole update. Stable-Baselines3 PPO (the paper's library) trains on the Gymnasium adapter, one
+environment in a Python loop, with its default hyper-parameters.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import jax
+
+from swarmjax.bench.common import block, device_info
 
 
 def add_arguments(parser) -> None:
-    pass
+    parser.add_argument("--preset", choices=("quick", "paper"), default="paper", help="network and batch sizes")
+    parser.add_argument("--updates", type=int, default=3, help="PPO updates timed per mode")
+    parser.add_argument("--sb3-steps", type=int, default=2048, help="SB3 PPO timesteps timed (one rollout + update)")
+
+
+def _swarmjax_rate(config, env, talents, updates: int) -> tuple[float, Any]:
+    from swarmjax.train.run import Compiled
+
+    compiled = Compiled(config, env, seeds=1, devices=1, chunk=updates, talents=talents)
+    state = block(compiled.init(compiled.keys(0)))
+    state, _ = block(compiled.chunk(state))  # compiles, and gets the environments going
+    t0 = time.perf_counter()
+    state, _ = block(compiled.chunk(state))
+    seconds = time.perf_counter() - t0
+    return updates * config.batch_size / seconds, state
+
+
+def _env_rate(env, config, state) -> float:
+    """Steps/s of the rollout alone: the same batch and length, random valid actions."""
+    from swarmjax.env import random_policy
+    from swarmjax.env.types import EnvParams
+
+    runner = jax.tree.map(lambda x: x[0], state.runner)  # seed 0
+    params = EnvParams(talents=runner.env_state.talents)
+
+    @jax.jit
+    def rollout(env_state, obs, key):
+        def step(carry, k):
+            env_state, obs = carry
+            action = jax.vmap(random_policy)(jax.random.split(k, config.num_envs), obs)
+            env_state, ts = jax.vmap(env.step)(env_state, action, params)
+            return (env_state, ts.observation), ts.reward
+
+        return jax.lax.scan(step, (env_state, obs), jax.random.split(key, config.num_steps))
+
+    carry, _ = block(rollout(runner.env_state, runner.obs, jax.random.PRNGKey(0)))
+    t0 = time.perf_counter()
+    block(rollout(*carry, jax.random.PRNGKey(1)))
+    return config.batch_size / (time.perf_counter() - t0)
+
+
+def _sb3_rate(steps: int) -> tuple[float | None, str]:
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError:
+        return None, "stable-baselines3 not installed: pip install 'swarmjax[sb3]' (torch==2.13.0)"
+    try:
+        from swarmjax.env.gym import SwarmGymEnv
+    except ImportError as err:
+        return None, f"the Gymnasium adapter is not available: {err}"
+    from stable_baselines3 import PPO
+
+    gym_env = SwarmGymEnv()
+    model = PPO("MultiInputPolicy", gym_env, n_steps=min(steps, 2048), batch_size=64, verbose=0, device="cpu")
+    model.learn(total_timesteps=64)  # builds everything once
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps, reset_num_timesteps=True)
+    return steps / (time.perf_counter() - t0), "SB3 PPO, MultiInputPolicy, one env (the Gymnasium adapter)"
 
 
 def run(args) -> dict:
-    raise SwarmjaxError("`swarmjax bench train` is not built yet")
+    from swarmjax.train.config import preset
+    from swarmjax.train.run import build_env, talent_space
+
+    env = build_env(None)
+    result: dict[str, Any] = {"preset": args.preset}
+    for mode in ("codesign", "fixed"):
+        config = preset(args.preset, mode=mode)
+        config = config.replace(total_steps=config.batch_size * args.updates)
+        rate, state = _swarmjax_rate(config, env, talent_space(config), args.updates)
+        result[f"{mode}_steps_per_s"] = rate
+        if mode == "codesign":
+            env_rate = _env_rate(env, config, state)
+            result["env_only_steps_per_s"] = env_rate
+            result["env_fraction"] = rate / env_rate
+            result["network_fraction"] = 1.0 - rate / env_rate
+            result["paper_3M_steps_s"] = 3_000_000 / rate
+            result["batch"] = {"num_envs": config.num_envs, "num_steps": config.num_steps}
+    result["swarmjax_steps_per_s"] = result["codesign_steps_per_s"]
+    sb3, note = _sb3_rate(args.sb3_steps)
+    result["sb3_steps_per_s"] = sb3
+    result["sb3_note"] = note
+    result["speedup"] = None if sb3 is None else result["swarmjax_steps_per_s"] / sb3
+    result["device"] = device_info()
+    if not args.json:
+        for key in ("codesign_steps_per_s", "fixed_steps_per_s", "env_only_steps_per_s", "sb3_steps_per_s"):
+            value = result[key]
+            print(f"{key:>24}: {'n/a' if value is None else f'{value:,.0f}'}")
+        print(f"{'env share of time':>24}: {result['env_fraction']:.0%}")
+        print(f"{'paper 3M steps':>24}: {result['paper_3M_steps_s'] / 60:.1f} min (paper: 160 h)")
+        speedup = f"n/a ({note})" if sb3 is None else f"{result['speedup']:.0f}x"
+        print(f"{'speedup vs SB3':>24}: {speedup}")
+    return result

@@ -1,8 +1,57 @@
-"""`swarmjax train`: not built yet."""
+"""``swarmjax train``: talent-infused PPO (or the fixed-design baseline) on a map, with checkpoints.
 
-from swarmjax.commands import not_built
+    swarmjax train --mode codesign|fixed [--map MAP.npz] [--preset quick|paper] [--steps N]
+                   [--seeds K] [--devices N] --out RUN [--resume]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from swarmjax.train.config import MODES, PRESETS
 
 
 def register(sub) -> None:
-    p = sub.add_parser("train", help="(not built yet)")
-    p.set_defaults(func=not_built("train", "see the open issues"))
+    p = sub.add_parser("train", help="train the talent-infused policy (or the fixed-design baseline)")
+    p.add_argument("--mode", choices=MODES, required=True, help="codesign: learn talents too; fixed: the 5 km baseline")
+    p.add_argument("--map", metavar="MAP.npz", help="compiled map (default: the embedded city)")
+    p.add_argument("--preset", choices=tuple(PRESETS), default="quick", help="hyper-parameters (default: quick)")
+    p.add_argument("--steps", type=int, metavar="N", help="environment decisions per seed (default: the preset's)")
+    p.add_argument("--seeds", type=int, default=1, metavar="K", help="independent seeds trained together (vmap)")
+    p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
+    p.add_argument("--devices", type=int, default=1, metavar="N", help="shard the environment batch over N devices")
+    p.add_argument("--out", required=True, metavar="RUN", help="run directory")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
+    p.add_argument(
+        "--checkpoint-every", type=float, default=60.0, metavar="SECONDS", help="seconds between checkpoints"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from swarmjax.errors import SwarmjaxError
+    from swarmjax.train.config import preset
+    from swarmjax.train.run import train_run
+
+    if args.seeds < 1 or args.devices < 1:
+        raise SwarmjaxError("--seeds and --devices must be at least 1")
+    overrides = {"mode": args.mode}
+    if args.steps is not None:
+        overrides["total_steps"] = args.steps
+    config = preset(args.preset, **overrides)
+    talents = train_run(
+        args.out,
+        config,
+        map_path=args.map,
+        seeds=args.seeds,
+        devices=args.devices,
+        seed=args.seed,
+        resume=args.resume,
+        checkpoint_every_s=args.checkpoint_every,
+        progress=not args.no_progress,
+    )
+    sys.stdout.write(json.dumps(talents) + "\n")
+    return 0

@@ -1,0 +1,127 @@
+"""The talent-infused actor-critic (paper §4, Fig. 6): GCAPCN encoders, context, MHA decoders.
+
+Data flow for one observation (shapes per environment; any leading batch axes broadcast)::
+
+    UAV, UGV, building, adversary graphs --4 x GCAPCN--> F_UAV [U,h], F_UGV [G,h], F_BLD [B,h], F_ADV [A,h]
+    acting platoon (+ mission vector)  --linear--> F_ACT [h]
+    talents (env-normalised)           --linear--> F_TAL [h]
+    context = concat(mean F_BLD, mean F_UAV, mean F_UGV, mean F_ADV, F_ACT, F_TAL)     [6h]
+    3 decoders (aggressive, normal, cautious)(context, F_BLD) --> logits [3, B] --> [3B] (index c*B+b)
+    value head(context') --> V(s, Y_TL)
+
+Choices beyond the paper (see ``docs/training.md``):
+
+* The mission vector (remaining time and platoons, paper Table I) has no slot in the paper's
+  context; it joins the acting-platoon features, so the context stays ``6h``.
+* Actor and critic share the encoders (one forward pass per step instead of two).
+* The critic sees the talents at every step except an episode's first, where the talents are part
+  of the action being chosen: there it sees a learned "talents undecided" embedding instead. A
+  baseline that already knows the sampled talents would absorb their effect on the return and leave
+  the talent head without a learning signal.
+"""
+
+from __future__ import annotations
+
+import math
+
+import flax.linen as nn
+import jax.numpy as jnp
+
+from swarmjax.env.types import Observation
+from swarmjax.policy.attention import MASKED_LOGIT, AttentionDecoder
+from swarmjax.policy.gcapcn import GCAPCN, masked_mean
+from swarmjax.policy.talent import TalentDistribution, TalentHead
+
+#: Path classes, one decoder each (action index ``c * B + b``).
+NUM_PATH_CLASSES = 3
+
+
+class ActorCritic(nn.Module):
+    """Policy and value network.
+
+    Attributes:
+        width: embedding length ``h`` (the paper: 128).
+        moments: GCAPCN moments ``P``.
+        hops: GCAPCN Laplacian powers ``K``.
+        layers: GCAPCN capsule layers.
+        heads: attention heads.
+        clip: tanh clipping ``C`` of the logits.
+        codesign: with the talent head (``True``) or the fixed-design baseline without it.
+        talent_init_log_std: initial log-std of the talent head.
+    """
+
+    width: int = 128
+    moments: int = 3
+    hops: int = 2
+    layers: int = 1
+    heads: int = 8
+    clip: float = 10.0
+    codesign: bool = True
+    talent_init_log_std: float = math.log(0.3)
+
+    def setup(self) -> None:
+        def encoder(name: str) -> GCAPCN:
+            return GCAPCN(self.width, self.moments, self.hops, self.layers, name=name)
+
+        self.uav_encoder = encoder("uav_encoder")
+        self.ugv_encoder = encoder("ugv_encoder")
+        self.bld_encoder = encoder("bld_encoder")
+        self.adv_encoder = encoder("adv_encoder")
+        self.acting_embed = nn.Dense(self.width)
+        self.talent_embed = nn.Dense(self.width)
+        # One set of decoder weights per path class, evaluated as one batched op.
+        self.decoders = nn.vmap(
+            AttentionDecoder,
+            in_axes=None,
+            out_axes=-2,
+            axis_size=NUM_PATH_CLASSES,
+            variable_axes={"params": 0},
+            split_rngs={"params": True},
+        )(self.width, self.heads, self.clip)
+        self.value_hidden = nn.Dense(self.width)
+        self.value_out = nn.Dense(1)
+        if self.codesign:
+            self.talent_head = TalentHead(init_log_std=self.talent_init_log_std)
+            self.undecided = self.param("undecided_talents", nn.initializers.zeros, (self.width,))
+
+    def __call__(
+        self, obs: Observation, first: jnp.ndarray
+    ) -> tuple[jnp.ndarray, jnp.ndarray, TalentDistribution | None]:
+        """Evaluate the policy.
+
+        Args:
+            obs: an :class:`Observation` with any leading batch axes ``...``.
+            first: ``bool[...]`` whether each observation starts its episode.
+
+        Returns:
+            ``(logits, value, talents)``: ``f32[..., 3B]`` logits with invalid actions at
+            :data:`MASKED_LOGIT`, ``f32[...]`` values, and the (state-independent) talent
+            distribution, ``None`` in fixed mode.
+        """
+        f_uav = self.uav_encoder(obs.uav, obs.uav_adj, obs.uav_mask)
+        f_ugv = self.ugv_encoder(obs.ugv, obs.ugv_adj, obs.ugv_mask)
+        f_bld = self.bld_encoder(obs.buildings, obs.bld_adj, obs.bld_mask)
+        f_adv = self.adv_encoder(obs.adversaries, obs.adv_adj, obs.adv_mask)
+        f_act = self.acting_embed(jnp.concatenate([obs.acting, obs.mission], -1))
+        f_tal = self.talent_embed(obs.talents)
+        graphs = [
+            masked_mean(f_bld, obs.bld_mask),
+            masked_mean(f_uav, obs.uav_mask),
+            masked_mean(f_ugv, obs.ugv_mask),
+            masked_mean(f_adv, obs.adv_mask),
+            f_act,
+        ]
+        context = jnp.concatenate([*graphs, f_tal], -1)
+
+        logits = self.decoders(context, f_bld, obs.bld_mask)  # [..., 3, B]
+        logits = logits.reshape(*logits.shape[:-2], -1)
+        logits = jnp.where(obs.action_mask, logits, MASKED_LOGIT)
+
+        if self.codesign:
+            f_tal = jnp.where(first[..., None], self.undecided, f_tal)
+            talents = self.talent_head()
+        else:
+            talents = None
+        critic_in = jnp.concatenate([*graphs, f_tal], -1)
+        value = self.value_out(jnp.tanh(self.value_hidden(critic_in)))[..., 0]
+        return logits, value, talents

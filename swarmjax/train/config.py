@@ -1,0 +1,150 @@
+"""Training configuration: one typed, frozen dataclass and its presets.
+
+A :class:`TrainConfig` is hashable and made of Python scalars, so it is static data of the
+compiled training program: two runs with equal configs compile to the same code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+from swarmjax.errors import SwarmjaxError
+
+MODES = ("codesign", "fixed")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """PPO and network hyper-parameters.
+
+    Attributes:
+        mode: ``"codesign"`` (talent head on) or ``"fixed"`` (the baseline design, no talent head).
+        total_steps: environment decisions per seed over the whole run (rounded down to whole updates).
+        num_envs: parallel environments per seed (split over ``num_devices``).
+        num_steps: rollout length per environment and update.
+        update_epochs: passes over each rollout.
+        num_minibatches: minibatches per pass.
+        lr: Adam learning rate (the paper: 1e-3).
+        anneal_lr: decay the learning rate linearly to zero over the run.
+        gamma: discount.
+        gae_lambda: GAE lambda.
+        clip_eps: PPO ratio clipping (and value clipping).
+        ent_coef: entropy bonus.
+        vf_coef: value-loss weight.
+        max_grad_norm: global gradient-norm clipping.
+        width: embedding length ``h`` of every encoder and decoder.
+        moments: GCAPCN statistical moments ``P``.
+        hops: GCAPCN Laplacian powers ``K``.
+        layers: GCAPCN capsule layers.
+        heads: attention heads of the decoders.
+        logit_clip: tanh clipping ``C`` of the logits.
+        talent_init_log_std: initial log-std of the talent Normals.
+        fixed_range_m: flight range of the fixed design (``fixed`` mode): the Pareto point with
+            this range (the paper: 5 km).
+    """
+
+    mode: str = "codesign"
+    total_steps: int = 3_000_000
+    num_envs: int = 256
+    num_steps: int = 64
+    update_epochs: int = 4
+    num_minibatches: int = 8
+    lr: float = 1e-3
+    anneal_lr: bool = True
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_eps: float = 0.2
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    width: int = 128
+    moments: int = 3
+    hops: int = 2
+    layers: int = 1
+    heads: int = 8
+    logit_clip: float = 10.0
+    talent_init_log_std: float = math.log(0.3)
+    fixed_range_m: float = 5_000.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise SwarmjaxError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        positive = ("num_envs", "num_steps", "update_epochs", "num_minibatches", "width", "moments", "layers", "heads")
+        for name in positive:
+            if getattr(self, name) < 1:
+                raise SwarmjaxError(f"TrainConfig.{name} must be at least 1, got {getattr(self, name)}")
+        if self.hops < 0:
+            raise SwarmjaxError(f"TrainConfig.hops must be non-negative, got {self.hops}")
+        if self.total_steps < self.batch_size:
+            raise SwarmjaxError(
+                f"total_steps ({self.total_steps}) is less than one update "
+                f"(num_envs x num_steps = {self.batch_size}); raise --steps"
+            )
+        if self.batch_size % self.num_minibatches:
+            raise SwarmjaxError(
+                f"num_envs x num_steps ({self.batch_size}) is not divisible by num_minibatches ({self.num_minibatches})"
+            )
+        if self.width % self.heads:
+            raise SwarmjaxError(f"width ({self.width}) must be divisible by heads ({self.heads})")
+        if not (self.lr > 0 and 0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1 and self.clip_eps > 0):
+            raise SwarmjaxError("need lr > 0, 0 < gamma <= 1, 0 <= gae_lambda <= 1 and clip_eps > 0")
+
+    @property
+    def codesign(self) -> bool:
+        return self.mode == "codesign"
+
+    @property
+    def batch_size(self) -> int:
+        """Transitions per update and seed."""
+        return self.num_envs * self.num_steps
+
+    @property
+    def minibatch_size(self) -> int:
+        return self.batch_size // self.num_minibatches
+
+    @property
+    def num_updates(self) -> int:
+        return self.total_steps // self.batch_size
+
+    def replace(self, **changes: Any) -> "TrainConfig":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise SwarmjaxError(f"unknown training settings: {', '.join(sorted(unknown))}")
+        return cls(**d)
+
+
+#: The paper's setting (§5.B): 3M decisions at lr 1e-3, h = 128, 8 heads; the batch is ours
+#: (the paper ran 10-20 SB3 environments; a jitted rollout wants hundreds).
+PAPER = TrainConfig()
+
+#: A few minutes on a 2-core CPU and clearly better than random: a smaller network and run.
+QUICK = TrainConfig(
+    total_steps=262_144,
+    num_envs=128,
+    num_steps=32,
+    update_epochs=4,
+    num_minibatches=4,
+    width=32,
+    moments=2,
+    hops=2,
+    heads=4,
+)
+
+PRESETS = {"quick": QUICK, "paper": PAPER}
+
+
+def preset(name: str, **overrides: Any) -> TrainConfig:
+    """A preset by name with some fields replaced, e.g. ``preset("quick", mode="fixed")``."""
+    if name not in PRESETS:
+        raise SwarmjaxError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
+    return PRESETS[name].replace(**overrides)

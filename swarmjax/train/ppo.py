@@ -1,0 +1,363 @@
+"""Talent-infused PPO in the PureJaxRL shape (paper Algorithm 1, SPEC §6).
+
+``make_train(config, env, ...)`` returns a pure ``train(key)``: a ``lax.scan`` over updates, each a
+``lax.scan`` rollout over the ``vmap``-ped auto-resetting environment, GAE, and minibatch epochs of
+the clipped objective, all in one ``jit``. ``jax.vmap(train)`` runs several seeds at once.
+
+The same update also comes in chunks (:class:`Trainer`): ``init(key)`` and
+``update_chunk(state) -> (state, metrics)`` run exactly the update body that ``train`` scans over,
+so a run that stops after any chunk (for a progress bar or a checkpoint) and goes on ends exactly
+where an uninterrupted run ends.
+
+Talents (``codesign`` mode). The talent head is state-independent, so the talents of an episode
+can be drawn before the episode exists: every step draws a candidate for each environment and
+passes it as the auto-reset's ``reset_params``; when an episode ends, the new episode starts with
+that candidate and keeps it to its end. The candidate's log-density is recorded when it is drawn
+(under the parameters that drew it, which matters at an update boundary) and enters the hybrid
+log-probability of the new episode's first step only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any, Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+from swarmjax.env.types import EnvParams, Observation, TimeStep
+from swarmjax.policy import ActorCritic, categorical_log_prob, decode_sample, hybrid_entropy, hybrid_log_prob
+from swarmjax.policy.talent import TALENT_DIM, Decoder, TalentDistribution
+from swarmjax.train.config import TrainConfig
+
+
+@struct.dataclass
+class Runner:
+    """What the rollout carries from one step to the next, per environment (leading axis ``E``).
+
+    Attributes:
+        env_state: the environments' states.
+        obs: :class:`Observation` to act on.
+        first: ``bool[E]`` ``obs`` starts its episode.
+        talent_y: ``f32[E, 2]`` unclipped talent sample of each running episode.
+        talent_logp: ``f32[E]`` its log-density when it was drawn (0 in fixed mode).
+    """
+
+    env_state: Any
+    obs: Observation
+    first: jnp.ndarray
+    talent_y: jnp.ndarray
+    talent_logp: jnp.ndarray
+
+
+@struct.dataclass
+class TrainState:
+    """Everything a run needs to go on (what a checkpoint stores).
+
+    Attributes:
+        params: network parameters.
+        opt_state: optimiser state.
+        runner: :class:`Runner`.
+        key: PRNG key.
+        update: ``i32[]`` updates done.
+    """
+
+    params: Any
+    opt_state: Any
+    runner: Runner
+    key: jax.Array
+    update: jnp.ndarray
+
+
+@struct.dataclass
+class Transition:
+    """One step of one environment in a rollout (stacked to ``[T, E, ...]``)."""
+
+    obs: Observation
+    first: jnp.ndarray
+    action: jnp.ndarray
+    talent_y: jnp.ndarray
+    logp: jnp.ndarray
+    value: jnp.ndarray
+    reward: jnp.ndarray
+    cont: jnp.ndarray
+    last: jnp.ndarray
+    extras: dict
+
+
+class Batch(NamedTuple):
+    """Flattened rollout with its advantages and value targets (leading axis ``T * E``)."""
+
+    transition: Transition
+    advantage: jnp.ndarray
+    target: jnp.ndarray
+
+
+def gae(
+    reward: jnp.ndarray, value: jnp.ndarray, last_value: jnp.ndarray, cont: jnp.ndarray, gamma: float, lam: float
+) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Generalised advantage estimation over a rollout.
+
+    Args:
+        reward: ``f32[T, ...]`` reward of step ``t``.
+        value: ``f32[T, ...]`` ``V(s_t)``.
+        last_value: ``f32[...]`` ``V(s_T)`` of the observation after the rollout.
+        cont: ``f32[T, ...]`` 1 where ``s_{t+1}`` continues the episode of ``s_t``, else 0.
+        gamma: discount.
+        lam: GAE lambda.
+
+    Returns:
+        ``(advantage, target)``, both ``f32[T, ...]``; ``target = advantage + value``.
+    """
+
+    def backward(carry, step):
+        next_adv, next_value = carry
+        r, v, c = step
+        delta = r + gamma * c * next_value - v
+        adv = delta + gamma * lam * c * next_adv
+        return (adv, v), adv
+
+    _, adv = jax.lax.scan(backward, (jnp.zeros_like(last_value), last_value), (reward, value, cont), reverse=True)
+    return adv, adv + value
+
+
+def _mean_over(x: jnp.ndarray, where: jnp.ndarray, axis_name: str | None) -> jnp.ndarray:
+    """Mean of ``x[..., *where.shape]`` over the entries where ``where`` holds, across devices too."""
+    w = where.astype(jnp.float32)
+    total = jnp.tensordot(x, w, axes=(tuple(range(x.ndim - w.ndim, x.ndim)), tuple(range(w.ndim))))
+    count = w.sum()
+    if axis_name is not None:
+        total, count = jax.lax.psum((total, count), axis_name)
+    return total / jnp.maximum(count, 1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Trainer:
+    """A run of PPO split into its pieces (all pure; ``jit`` and ``vmap`` them as needed).
+
+    Attributes:
+        config: the :class:`TrainConfig`.
+        network: the :class:`ActorCritic`.
+        init: ``key -> TrainState``: fresh parameters and reset environments.
+        update: ``TrainState -> (TrainState, metrics)``: one rollout and PPO update.
+        talents_of: ``params -> f32[3]`` the deterministic (testing-phase) talents.
+    """
+
+    config: TrainConfig
+    network: ActorCritic
+    init: Callable[[jax.Array], TrainState]
+    update: Callable[[TrainState], tuple[TrainState, dict]]
+    talents_of: Callable[[Any], jnp.ndarray]
+
+    def update_chunk(self, state: TrainState, num_updates: int) -> tuple[TrainState, dict]:
+        """``num_updates`` updates in one ``lax.scan``; metrics stacked on a leading axis."""
+        return jax.lax.scan(lambda s, _: self.update(s), state, None, length=num_updates)
+
+    def train(self, key: jax.Array) -> tuple[TrainState, dict]:
+        """The whole run: ``init`` then every update (metrics ``[num_updates, ...]``)."""
+        return self.update_chunk(self.init(key), self.config.num_updates)
+
+
+def make_network(config: TrainConfig) -> ActorCritic:
+    """The :class:`ActorCritic` a config describes."""
+    return ActorCritic(
+        width=config.width,
+        moments=config.moments,
+        hops=config.hops,
+        layers=config.layers,
+        heads=config.heads,
+        clip=config.logit_clip,
+        codesign=config.codesign,
+        talent_init_log_std=config.talent_init_log_std,
+    )
+
+
+def make_trainer(
+    config: TrainConfig,
+    env: Any,
+    *,
+    decode: Decoder | None = None,
+    fixed_talents: jnp.ndarray | None = None,
+    num_envs: int | None = None,
+    axis_name: str | None = None,
+) -> Trainer:
+    """Build the pieces of a PPO run.
+
+    Args:
+        config: hyper-parameters; ``config.mode`` picks the talent head or the fixed design.
+        env: an auto-resetting environment (``swarmjax.env.AutoResetWrapper``): ``reset(key, params)``
+            and ``step(state, action, reset_params) -> (state, TimeStep)`` on single environments.
+        decode: ``codesign`` mode: the Pareto decoder ``f32[..., 2] -> f32[..., 3]``.
+        fixed_talents: ``fixed`` mode: the design's talents ``f32[3]``.
+        num_envs: environments this program steps (default ``config.num_envs``; a device of a
+            data-parallel run steps its share).
+        axis_name: the mapped device axis to average gradients and metrics over, if any.
+
+    Returns:
+        A :class:`Trainer`.
+    """
+    if config.codesign and decode is None:
+        raise ValueError("codesign mode needs the Pareto decoder `decode`")
+    if not config.codesign and fixed_talents is None:
+        raise ValueError("fixed mode needs `fixed_talents`")
+    n_env = config.num_envs if num_envs is None else num_envs
+    if (n_env * config.num_steps) % config.num_minibatches:
+        raise ValueError("each device's batch must split into num_minibatches")
+    network = make_network(config)
+    steps_per_update = config.update_epochs * config.num_minibatches
+    lr = (
+        optax.linear_schedule(config.lr, 0.0, config.num_updates * steps_per_update)
+        if config.anneal_lr
+        else config.lr
+    )
+    optimizer = optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(lr, eps=1e-5))
+
+    def draw_talents(dist: TalentDistribution | None, key: jax.Array) -> tuple[jnp.ndarray, jnp.ndarray, EnvParams]:
+        """Candidate talents for every environment's next episode: ``(y [E,2], logp [E], params)``."""
+        if dist is None:
+            y = jnp.zeros((n_env, TALENT_DIM))
+            return y, jnp.zeros(n_env), EnvParams(talents=jnp.broadcast_to(fixed_talents, (n_env, 3)))
+        y = dist.sample(key, (n_env,))
+        return y, dist.log_prob(y), EnvParams(talents=decode_sample(decode, y))
+
+    def talent_head(params: Any) -> TalentDistribution | None:
+        return network.apply(params, method=lambda m: m.talent_head()) if config.codesign else None
+
+    def talents_of(params: Any) -> jnp.ndarray:
+        if not config.codesign:
+            return jnp.asarray(fixed_talents, jnp.float32)
+        return decode(talent_head(params).mode())
+
+    def init(key: jax.Array) -> TrainState:
+        k_net, k_tal, k_env, key = jax.random.split(key, 4)
+        if axis_name is not None:
+            # Same parameters on every device, different environments.
+            k_tal, k_env = (jax.random.fold_in(k, jax.lax.axis_index(axis_name)) for k in (k_tal, k_env))
+        env_keys = jax.random.split(k_env, n_env)
+        # The network is initialised from zero observations of the right shapes: the first real
+        # observations need talents, and talents need the network.
+        shapes = jax.eval_shape(jax.vmap(env.reset), env_keys, EnvParams(talents=jnp.zeros((n_env, 3))))[1].observation
+        first = jnp.ones(n_env, bool)
+        params = network.init(k_net, jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes), first)
+        y, logp, env_params = draw_talents(talent_head(params), k_tal)
+        env_state, ts = jax.vmap(env.reset)(env_keys, env_params)
+        runner = Runner(env_state, ts.observation, first, y, logp)
+        return TrainState(params, optimizer.init(params), runner, key, jnp.zeros((), jnp.int32))
+
+    def rollout(params: Any, runner: Runner, key: jax.Array) -> tuple[Runner, Transition]:
+        def step(r: Runner, k: jax.Array) -> tuple[Runner, Transition]:
+            k_act, k_tal = jax.random.split(k)
+            logits, value, dist = network.apply(params, r.obs, r.first)
+            action = jax.random.categorical(k_act, logits)
+            next_y, next_logp, reset_params = draw_talents(dist, k_tal)
+            env_state, ts = jax.vmap(env.step)(r.env_state, action, reset_params)
+            last = ts.last()
+            transition = Transition(
+                obs=r.obs,
+                first=r.first,
+                action=action,
+                talent_y=r.talent_y,
+                logp=categorical_log_prob(logits, action) + jnp.where(r.first, r.talent_logp, 0.0),
+                value=value,
+                reward=ts.reward,
+                # With auto-reset, the observation after a last step belongs to the next episode:
+                # never bootstrap through it, whatever the discount says.
+                cont=ts.discount * (1.0 - last),
+                last=last,
+                extras=ts.extras,
+            )
+            keep = lambda new, old: jnp.where(last.reshape(-1, *[1] * (old.ndim - 1)), new, old)  # noqa: E731
+            r = Runner(env_state, ts.observation, last, keep(next_y, r.talent_y), keep(next_logp, r.talent_logp))
+            return r, transition
+
+        return jax.lax.scan(step, runner, jax.random.split(key, config.num_steps))
+
+    def loss_fn(params: Any, batch: Batch) -> tuple[jnp.ndarray, dict]:
+        tr = batch.transition
+        logits, value, dist = network.apply(params, tr.obs, tr.first)
+        logp = hybrid_log_prob(logits, tr.action, dist, tr.talent_y, tr.first)
+        ratio = jnp.exp(logp - tr.logp)
+        adv = (batch.advantage - batch.advantage.mean()) / (batch.advantage.std() + 1e-8)
+        clipped = jnp.clip(ratio, 1.0 - config.clip_eps, 1.0 + config.clip_eps)
+        policy_loss = -jnp.minimum(ratio * adv, clipped * adv).mean()
+        value_clipped = tr.value + jnp.clip(value - tr.value, -config.clip_eps, config.clip_eps)
+        value_loss = 0.5 * jnp.maximum((value - batch.target) ** 2, (value_clipped - batch.target) ** 2).mean()
+        entropy = hybrid_entropy(logits, dist, tr.first).mean()
+        loss = policy_loss + config.vf_coef * value_loss - config.ent_coef * entropy
+        stats = {
+            "policy_loss": policy_loss,
+            "value_loss": value_loss,
+            "entropy": entropy,
+            "approx_kl": ((ratio - 1.0) - jnp.log(ratio)).mean(),
+            "clip_frac": (jnp.abs(ratio - 1.0) > config.clip_eps).mean(),
+        }
+        return loss, stats
+
+    def sgd_step(carry: tuple[Any, Any], batch: Batch) -> tuple[tuple[Any, Any], dict]:
+        params, opt_state = carry
+        grads, stats = jax.grad(loss_fn, has_aux=True)(params, batch)
+        if axis_name is not None:
+            grads = jax.lax.pmean(grads, axis_name)
+        updates, opt_state = optimizer.update(grads, opt_state, params)
+        return (optax.apply_updates(params, updates), opt_state), stats
+
+    def epoch(carry: tuple[Any, Any], key: jax.Array, batch: Batch) -> tuple[tuple[Any, Any], dict]:
+        order = jax.random.permutation(key, n_env * config.num_steps)
+        minibatches = jax.tree.map(lambda x: x[order].reshape(config.num_minibatches, -1, *x.shape[1:]), batch)
+        return jax.lax.scan(sgd_step, carry, minibatches)
+
+    def update(state: TrainState) -> tuple[TrainState, dict]:
+        key, k_roll, k_epochs = jax.random.split(state.key, 3)
+        if axis_name is not None:
+            # Parameters stay replicated (same key, same averaged gradients); environments differ.
+            k_roll = jax.random.fold_in(k_roll, jax.lax.axis_index(axis_name))
+        runner, traj = rollout(state.params, state.runner, k_roll)
+        last_value = network.apply(state.params, runner.obs, runner.first)[1]
+        advantage, target = gae(traj.reward, traj.value, last_value, traj.cont, config.gamma, config.gae_lambda)
+        flat = jax.tree.map(lambda x: x.reshape(-1, *x.shape[2:]), Batch(traj, advantage, target))
+        epoch_keys = jax.random.split(k_epochs, config.update_epochs)
+        (params, opt_state), stats = jax.lax.scan(
+            functools.partial(epoch, batch=flat), (state.params, state.opt_state), epoch_keys
+        )
+        metrics = {name: value.mean() for name, value in stats.items()}
+        if axis_name is not None:
+            metrics = jax.lax.pmean(metrics, axis_name)
+        metrics.update(episode_metrics(traj, params))
+        new_state = TrainState(params, opt_state, runner, key, state.update + 1)
+        return new_state, metrics
+
+    def episode_metrics(traj: Transition, params: Any) -> dict:
+        """Episodes that ended in the rollout, and where the talent head stands."""
+        last = traj.last
+        episodes = last.sum().astype(jnp.float32)
+        if axis_name is not None:
+            episodes = jax.lax.psum(episodes, axis_name)
+        metrics = {name: _mean_over(traj.extras[name].astype(jnp.float32), last, axis_name) for name in EPISODE_EXTRAS}
+        metrics["episodes"] = episodes
+        metrics["talents"] = talents_of(params)
+        if config.codesign:
+            sampled = decode_sample(decode, traj.talent_y)  # [T, E, 3]
+            metrics["episode_talents"] = _mean_over(jnp.moveaxis(sampled, -1, 0), last, axis_name)
+            metrics["talent_std"] = jnp.exp(talent_head(params).log_std)
+        else:
+            metrics["episode_talents"] = metrics["talents"]
+            metrics["talent_std"] = jnp.zeros(TALENT_DIM)
+        return metrics
+
+    return Trainer(config=config, network=network, init=init, update=update, talents_of=talents_of)
+
+
+#: Episode facts the environment reports at a last step, averaged over the episodes that ended.
+EPISODE_EXTRAS = ("return", "success", "survival", "time_s")
+
+
+def make_train(config: TrainConfig, env: Any, **kwargs: Any) -> Callable[[jax.Array], tuple[TrainState, dict]]:
+    """PureJaxRL entry point: a pure ``train(key) -> (final TrainState, metrics per update)``.
+
+    Keyword arguments go to :func:`make_trainer` (``decode`` or ``fixed_talents``). ``jax.jit`` it,
+    and ``jax.vmap`` it over keys for several seeds.
+    """
+    return make_trainer(config, env, **kwargs).train

@@ -1,0 +1,288 @@
+"""A training run on disk: build everything from a config, train in chunks, checkpoint, resume.
+
+Run directory layout::
+
+    RUN/config.json      what the run is (training config, map, seeds, devices, chunking)
+    RUN/metrics.csv      one row per update and seed (see :mod:`swarmjax.train.progress`)
+    RUN/metrics.jsonl    the same rows as JSON lines
+    RUN/checkpoints/     orbax checkpoints of the whole TrainState (all seeds)
+    RUN/talents.json     the learned (deterministic) talents: search_speed, cruise_speed_mps, range_m
+    RUN/curves.png       training curves (paper Fig. 5)
+
+The chunk length is fixed by the config (it is recorded), and every chunk runs the same compiled
+program, so a resumed run goes through exactly the computations an uninterrupted one does.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, PartitionSpec
+
+from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv
+from swarmjax.env.types import TALENT_NAMES, Observation
+from swarmjax.errors import SwarmjaxError
+from swarmjax.io import write_json
+from swarmjax.train.checkpoint import CheckpointStore
+from swarmjax.train.config import TrainConfig
+from swarmjax.train.curves import plot_curves
+from swarmjax.train.ppo import Trainer, TrainState, make_network, make_trainer
+from swarmjax.train.progress import MetricsLog, ProgressBar, metric_rows, read_rows
+
+#: The mapped device axis of data-parallel training.
+DATA_AXIS = "data"
+
+
+def build_env(map_path: str | None, env_config: EnvConfig = EnvConfig()) -> AutoResetWrapper:
+    """The auto-resetting training environment: the map's training scenario bank."""
+    from swarmjax.maps import default_map, load_map
+    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.scenario.generator import BankGenerator
+
+    city, _ = default_map() if map_path is None else load_map(map_path)
+    bank = scenario_bank(city, env_config, "train")
+    return AutoResetWrapper(SwarmEnv(city, env_config, generator=BankGenerator(bank.scenarios)))
+
+
+def talent_space(config: TrainConfig) -> dict[str, Any]:
+    """``make_trainer`` keywords for the config's mode: the Pareto decoder, or the fixed design."""
+    from swarmjax.design import pareto
+
+    model = pareto.default_pareto()
+    if config.codesign:
+        return {"decode": functools.partial(pareto.decode, model)}
+    talents, _ = pareto.point_with_range(model, config.fixed_range_m, nearest=True)
+    return {"fixed_talents": jnp.asarray(talents, jnp.float32)}
+
+
+def _divisor_at_most(n: int, cap: int) -> int:
+    return max(d for d in range(1, min(n, cap) + 1) if n % d == 0)
+
+
+def default_chunk(num_updates: int) -> int:
+    """Updates per chunk: about 50 chunks per run (a live progress bar), a divisor of the run so
+    every chunk has the same length (one compilation)."""
+    return _divisor_at_most(num_updates, max(1, num_updates // 50))
+
+
+class Compiled:
+    """The jitted, seed-vmapped (and, over several devices, sharded) ``init`` and ``chunk``.
+
+    Args:
+        config: training config.
+        env: auto-resetting environment.
+        seeds: independent runs vmapped together.
+        devices: devices to split each seed's environment batch over.
+        chunk: updates per ``chunk`` call.
+        talents: ``make_trainer`` keywords (:func:`talent_space`).
+    """
+
+    def __init__(self, config: TrainConfig, env: Any, seeds: int, devices: int, chunk: int, talents: dict[str, Any]):
+        available = jax.devices()
+        if devices > len(available):
+            raise SwarmjaxError(
+                f"--devices {devices} but JAX sees {len(available)} device(s); on CPU set "
+                f"XLA_FLAGS=--xla_force_host_platform_device_count={devices}"
+            )
+        if config.num_envs % devices:
+            raise SwarmjaxError(f"num_envs ({config.num_envs}) must be divisible by --devices ({devices})")
+        self.seeds = seeds
+        if devices == 1:
+            self.trainer = make_trainer(config, env, **talents)
+            self.init = jax.jit(jax.vmap(self.trainer.init))
+            self.chunk = jax.jit(jax.vmap(lambda s: self.trainer.update_chunk(s, chunk)))
+            return
+        self.trainer = make_trainer(config, env, num_envs=config.num_envs // devices, axis_name=DATA_AXIS, **talents)
+        mesh = Mesh(np.asarray(available[:devices]), (DATA_AXIS,))
+        replicated = PartitionSpec()
+        # Environments are split over devices (axis 1, after seeds); the rest is replicated.
+        envs = PartitionSpec(None, DATA_AXIS)
+        spec = TrainState(params=replicated, opt_state=replicated, runner=envs, key=replicated, update=replicated)
+        shard = functools.partial(jax.shard_map, mesh=mesh)
+        self.init = jax.jit(shard(jax.vmap(self.trainer.init), in_specs=replicated, out_specs=spec))
+        chunk_fn = jax.vmap(lambda s: self.trainer.update_chunk(s, chunk))
+        self.chunk = jax.jit(shard(chunk_fn, in_specs=(spec,), out_specs=(spec, replicated)))
+
+    def keys(self, seed: int) -> jax.Array:
+        return jax.random.split(jax.random.PRNGKey(seed), self.seeds)
+
+    def abstract_state(self, seed: int) -> TrainState:
+        return jax.eval_shape(self.init, self.keys(seed))
+
+
+@functools.lru_cache(maxsize=4)
+def _default_compiled(config: TrainConfig, map_path: str | None, seeds: int, devices: int, chunk: int) -> Compiled:
+    """The programs of a setting, kept so a process that trains it again (a resume after an
+    interrupt in a notebook, repeated runs of a study) compiles once."""
+    return Compiled(config, build_env(map_path), seeds, devices, chunk, talent_space(config))
+
+
+def _run_meta(config: TrainConfig, map_path: str | None, seeds: int, devices: int, seed: int, chunk: int) -> dict:
+    return {
+        "train": config.to_dict(),
+        "map": None if map_path is None else str(Path(map_path).absolute()),
+        "seeds": seeds,
+        "devices": devices,
+        "seed": seed,
+        "chunk_updates": chunk,
+    }
+
+
+def read_meta(run_dir: str | Path) -> dict:
+    """The run's ``config.json``."""
+    path = Path(run_dir) / "config.json"
+    if not path.is_file():
+        raise SwarmjaxError(f"{str(run_dir)!r} is not a training run (no config.json); train with `swarmjax train`")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise SwarmjaxError(f"{str(path)!r} is not valid JSON: {err}") from None
+
+
+def best_seed(rows: list[dict], seeds: int) -> int:
+    """The seed with the highest mean return over the last tenth of its updates."""
+    scores = []
+    for s in range(seeds):
+        returns = [r["return"] for r in sorted((r for r in rows if r["seed"] == s), key=lambda r: r["update"])]
+        tail = returns[-max(1, len(returns) // 10) :]
+        scores.append(float(np.mean(tail)) if tail else -np.inf)
+    return int(np.argmax(scores))
+
+
+def train_run(
+    run_dir: str | Path,
+    config: TrainConfig,
+    *,
+    map_path: str | None = None,
+    seeds: int = 1,
+    devices: int = 1,
+    seed: int = 0,
+    resume: bool = False,
+    checkpoint_every_s: float = 60.0,
+    chunk: int | None = None,
+    progress: bool = True,
+    env: Any = None,
+    talents: dict[str, Any] | None = None,
+) -> dict:
+    """Train (or resume) a run in ``run_dir``; returns the ``talents.json`` content.
+
+    Args:
+        run_dir: the run directory (created).
+        config: training config (on resume it must equal the recorded one).
+        map_path: compiled map (default: the embedded map).
+        seeds: independent seeds, vmapped.
+        devices: devices to shard the environment batch over.
+        seed: base PRNG seed.
+        resume: continue from the newest checkpoint.
+        checkpoint_every_s: seconds between checkpoints (one is always written at the end).
+        chunk: updates per compiled chunk (default :func:`default_chunk`).
+        progress: show a tqdm bar.
+        env: the environment (default :func:`build_env` of ``map_path``).
+        talents: ``make_trainer`` keywords (default :func:`talent_space`).
+    """
+    run = Path(run_dir)
+    chunk = default_chunk(config.num_updates) if chunk is None else chunk
+    if config.num_updates % chunk:
+        raise SwarmjaxError(f"the chunk length ({chunk}) must divide the number of updates ({config.num_updates})")
+    meta = _run_meta(config, map_path, seeds, devices, seed, chunk)
+    store_dir = run / "checkpoints"
+    if resume:
+        recorded = read_meta(run)
+        if recorded != meta:
+            changed = sorted(k for k in meta if recorded.get(k) != meta[k])
+            raise SwarmjaxError(
+                f"{str(run)!r} was started with other settings ({', '.join(changed)}); resume with the same ones"
+            )
+    elif store_dir.exists() and any(store_dir.iterdir()):
+        raise SwarmjaxError(f"{str(run)!r} already holds a run; pass --resume to continue it or choose another --out")
+    write_json(run / "config.json", meta)
+
+    if env is None and talents is None:
+        compiled = _default_compiled(config, map_path, seeds, devices, chunk)
+    else:
+        env = build_env(map_path) if env is None else env
+        compiled = Compiled(config, env, seeds, devices, chunk, talent_space(config) if talents is None else talents)
+    store = CheckpointStore(store_dir)
+    done = store.latest_step() if resume else None
+    if resume and done is None:
+        raise SwarmjaxError(f"{str(run)!r} has no checkpoint to resume from; start it without --resume")
+    if done is None:
+        state, done = compiled.init(compiled.keys(seed)), 0
+    else:
+        state = store.restore(compiled.abstract_state(seed), done)
+    log = MetricsLog(run, keep_up_to=done)
+    bar = ProgressBar(config.num_updates, done, codesign=config.codesign, disable=not progress)
+    last_save = time.monotonic()
+    try:
+        while done < config.num_updates:
+            state, metrics = compiled.chunk(state)
+            rows = metric_rows(jax.device_get(metrics), done, config.batch_size)
+            done += chunk
+            log.append(rows)
+            bar.update(rows)
+            if time.monotonic() - last_save >= checkpoint_every_s or done >= config.num_updates:
+                store.save(done, state)
+                last_save = time.monotonic()
+    finally:
+        bar.close()
+        store.close()
+    return _finish(run, compiled.trainer, state, seeds, config)
+
+
+def _finish(run: Path, trainer: Trainer, state: TrainState, seeds: int, config: TrainConfig) -> dict:
+    rows = read_rows(run / "metrics.jsonl")
+    per_seed = np.asarray(jax.vmap(trainer.talents_of)(state.params))
+    chosen = best_seed(rows, seeds)
+    result = {name: float(per_seed[chosen, i]) for i, name in enumerate(TALENT_NAMES)}
+    result.update(
+        mode=config.mode,
+        seed=chosen,
+        per_seed=[{name: float(t[i]) for i, name in enumerate(TALENT_NAMES)} for t in per_seed],
+    )
+    write_json(run / "talents.json", result)
+    title = f"{config.mode}: {config.num_updates * config.batch_size:,} steps per seed"
+    plot_curves(rows, run / "curves.png", title=title)
+    return result
+
+
+Policy = Callable[[jax.Array, Observation], jnp.ndarray]
+
+
+def load_policy(run_dir: str | Path, seed: int | None = None) -> tuple[Policy, np.ndarray]:
+    """The trained policy of a run for testing (paper §2.C, testing phase).
+
+    Args:
+        run_dir: a finished (or checkpointed) run.
+        seed: which seed's policy (default: the one ``talents.json`` names, else 0).
+
+    Returns:
+        ``(policy_fn, talents)``: a jitted ``policy_fn(key, obs) -> i32[...]`` taking the most
+        likely valid action (``key`` is unused: the policy is deterministic; any leading batch axes
+        of ``obs`` carry through), and the deterministic talents ``f32[3]``.
+    """
+    run = Path(run_dir)
+    config = TrainConfig.from_dict(read_meta(run)["train"])
+    talents_path = run / "talents.json"
+    if not talents_path.is_file():
+        raise SwarmjaxError(f"{str(run)!r} has no talents.json; the run has not finished (resume it with --resume)")
+    chosen = json.loads(talents_path.read_text())
+    seed = chosen["seed"] if seed is None else seed
+    all_params = CheckpointStore(run / "checkpoints").restore_params()
+    params = jax.tree.map(lambda x: jnp.asarray(x[seed]), all_params)
+    network = make_network(config)
+
+    @jax.jit
+    def policy_fn(key: jax.Array, obs: Observation) -> jnp.ndarray:
+        del key
+        logits = network.apply(params, obs, jnp.zeros(obs.action_mask.shape[:-1], bool))[0]
+        return jnp.argmax(logits, axis=-1).astype(jnp.int32)
+
+    talents = np.asarray([chosen["per_seed"][seed][name] for name in TALENT_NAMES], np.float32)
+    return policy_fn, talents

@@ -1,0 +1,103 @@
+"""``swarmjax train`` end to end on the real simulator and Pareto model: the run layout, a kill and
+``--resume`` ending where an uninterrupted run ends, the trained policy, and errors.
+
+(That training improves on its untrained start is tested in ``test_ppo.py`` on a toy task, where a
+few seconds of training give a clear signal; on the real simulator it takes minutes, see the
+benchmarks and ``docs/training.md``.)"""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from swarmjax.cli import main
+from swarmjax.design import pareto
+from swarmjax.env.types import TALENT_NAMES, EnvParams
+from swarmjax.train import config as train_config
+from swarmjax.train import progress
+from swarmjax.train.checkpoint import CheckpointStore
+from swarmjax.train.run import build_env, load_policy
+
+#: What ``--preset quick`` means in these tests: the real simulator with a tiny network.
+TINY = train_config.QUICK.replace(
+    total_steps=32 * 16 * 4, num_envs=32, num_steps=16, update_epochs=4, num_minibatches=2,
+    width=8, moments=2, hops=1, heads=2, lr=3e-3,
+)  # fmt: skip
+SEEDS = 2
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """An uninterrupted run, and the same run killed after its first chunk and resumed."""
+    mp = pytest.MonkeyPatch()
+    mp.setitem(train_config.PRESETS, "quick", TINY)
+    base = tmp_path_factory.mktemp("runs")
+    args = ["train", "--mode", "codesign", "--seeds", str(SEEDS), "--checkpoint-every", "0", "--no-progress"]
+    assert main([*args, "--out", str(base / "whole")]) == 0
+
+    calls = {"n": 0}
+    real_update = progress.ProgressBar.update
+
+    def killed_after_first_chunk(self, rows):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        real_update(self, rows)
+
+    mp.setattr(progress.ProgressBar, "update", killed_after_first_chunk)
+    assert main([*args, "--out", str(base / "resumed")]) == 130
+    mp.setattr(progress.ProgressBar, "update", real_update)
+    killed_at = CheckpointStore(base / "resumed" / "checkpoints").latest_step()
+    assert main([*args, "--out", str(base / "resumed"), "--resume"]) == 0
+    yield base / "whole", base / "resumed", killed_at
+    mp.undo()
+
+
+def test_run_layout(runs):
+    whole, _, _ = runs
+    for name in ("config.json", "metrics.csv", "metrics.jsonl", "talents.json", "curves.png"):
+        assert (whole / name).is_file(), name
+    rows = [json.loads(line) for line in (whole / "metrics.jsonl").read_text().splitlines()]
+    assert len(rows) == TINY.num_updates * SEEDS
+    assert len((whole / "metrics.csv").read_text().splitlines()) == len(rows) + 1
+    talents = json.loads((whole / "talents.json").read_text())
+    lo, hi = (np.asarray(b) for b in pareto.talent_bounds(pareto.default_pareto()))
+    for row in [talents, *talents["per_seed"], *rows]:
+        values = np.array([row[name] for name in TALENT_NAMES])
+        assert np.all(values >= lo - 1e-3 * np.abs(lo)) and np.all(values <= hi + 1e-3 * np.abs(hi)), row
+
+
+def test_resume_after_kill_ends_where_an_uninterrupted_run_ends(runs):
+    whole, resumed, killed_at = runs
+    assert 0 < killed_at < TINY.num_updates  # it really was cut short
+    assert (resumed / "metrics.jsonl").read_text() == (whole / "metrics.jsonl").read_text()
+    assert (resumed / "talents.json").read_text() == (whole / "talents.json").read_text()
+    a = CheckpointStore(whole / "checkpoints").restore_params()
+    b = CheckpointStore(resumed / "checkpoints").restore_params()
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_load_policy_acts_deterministically_within_the_mask(runs):
+    whole, _, _ = runs
+    policy_fn, talents = load_policy(whole)
+    chosen = json.loads((whole / "talents.json").read_text())
+    np.testing.assert_allclose(talents, [chosen[name] for name in TALENT_NAMES], rtol=1e-6)
+    env = build_env(None).env
+    obs = jax.jit(jax.vmap(lambda k: env.reset(k, EnvParams(talents=jnp.asarray(talents)))[1].observation))(
+        jax.random.split(jax.random.PRNGKey(0), 8)
+    )
+    action = policy_fn(jax.random.PRNGKey(0), obs)
+    np.testing.assert_array_equal(action, policy_fn(jax.random.PRNGKey(1), obs))
+    assert action.shape == (8,) and bool(jnp.take_along_axis(obs.action_mask, action[:, None], 1).all())
+
+
+def test_bad_input_is_one_error_line(runs, tmp_path, capsys):
+    whole, _, _ = runs
+    assert main(["train", "--mode", "codesign", "--out", str(whole), "--no-progress"]) == 2  # exists, no --resume
+    assert main(["train", "--mode", "fixed", "--out", str(whole), "--resume", "--no-progress"]) == 2  # other settings
+    assert main(["train", "--mode", "codesign", "--steps", "10", "--out", str(tmp_path / "r")]) == 2  # < one update
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert len(errors) == 3 and all(line.startswith("error: ") for line in errors)

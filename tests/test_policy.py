@@ -1,0 +1,146 @@
+"""The talent-infused actor-critic: shapes, masking, the hybrid distribution, GCAPCN equivariance."""
+
+import functools
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from swarmjax.env.types import Observation
+from swarmjax.policy import (
+    GCAPCN,
+    MASKED_LOGIT,
+    ActorCritic,
+    TalentHead,
+    decode_sample,
+    hybrid_entropy,
+    hybrid_log_prob,
+)
+
+U, G, B, A = 3, 2, 5, 4
+E = 6  # batch of observations
+
+
+@functools.partial(jax.jit, static_argnames="batch")
+def random_obs(key, batch=(E,)):
+    """Random observations with valid masks: at least one real node per graph and one valid action."""
+    ks = iter(jax.random.split(key, 32))
+    u = lambda *shape: jax.random.uniform(next(ks), (*batch, *shape))  # noqa: E731
+
+    def graph(n, f):
+        x = u(n, f)
+        mask = (u(n) > 0.4).at[..., 0].set(True)
+        d = u(n, n)
+        adj = 1.0 / (1.0 + (d + jnp.swapaxes(d, -1, -2)) / 2) * (1 - jnp.eye(n))
+        adj = adj * mask[..., :, None] * mask[..., None, :]
+        return x, adj, mask
+
+    uav, uav_adj, uav_mask = graph(U, 5)
+    ugv, ugv_adj, ugv_mask = graph(G, 6)
+    bld, bld_adj, bld_mask = graph(B, 5)
+    adv, adv_adj, adv_mask = graph(A, 3)
+    action_mask = (u(3 * B) > 0.5) & jnp.tile(bld_mask, (1,) * len(batch) + (3,))
+    action_mask = action_mask.at[..., 0].set(True)
+    return Observation(
+        mission=u(3), uav=uav, uav_adj=uav_adj, uav_mask=uav_mask, ugv=ugv, ugv_adj=ugv_adj, ugv_mask=ugv_mask,
+        buildings=bld, bld_adj=bld_adj, bld_mask=bld_mask, adversaries=adv, adv_adj=adv_adj, adv_mask=adv_mask,
+        acting=u(4), talents=u(3), action_mask=action_mask,
+    )  # fmt: skip
+
+
+def stand_in_decode(y):
+    """A stand-in Pareto decoder (the real one lives in swarmjax.design.pareto)."""
+    search, v = y[..., 0], y[..., 1]
+    lo, hi = 16.0 + 2.0 * search, 24.0 + 3.0 * search
+    cruise = lo + v * (hi - lo)
+    return jnp.stack([search, cruise, 14_000.0 - 300.0 * cruise + 1_000.0 * (1.0 - search)], -1)
+
+
+@pytest.fixture(scope="module")
+def model():
+    net = ActorCritic(width=16, moments=2, hops=2, layers=1, heads=2)
+    obs = random_obs(jax.random.PRNGKey(0))
+    params = jax.jit(net.init)(jax.random.PRNGKey(1), obs, jnp.zeros(E, bool))
+    apply = jax.jit(net.apply)
+    return net, params, apply, obs
+
+
+def test_shapes(model):
+    net, params, apply, obs = model
+    logits, value, talents = apply(params, obs, jnp.zeros(E, bool))
+    assert logits.shape == (E, 3 * B) and value.shape == (E,)
+    assert talents.mean.shape == (2,) and talents.log_std.shape == (2,)
+    fixed = ActorCritic(width=16, moments=2, hops=2, heads=2, codesign=False)
+    # Shapes only: tracing is enough, compiling a second network would cost seconds.
+    fixed_params = jax.eval_shape(fixed.init, jax.random.PRNGKey(1), obs, jnp.zeros(E, bool))
+    assert "talent_head" not in fixed_params["params"]
+    assert jax.eval_shape(fixed.apply, fixed_params, obs, jnp.zeros(E, bool))[2] is None
+
+
+def test_masked_actions_have_zero_probability(model):
+    net, params, apply, obs = model
+    logits = apply(params, obs, jnp.zeros(E, bool))[0]
+    probs = jax.nn.softmax(logits)
+    assert np.all(np.asarray(probs)[~np.asarray(obs.action_mask)] == 0.0)
+    np.testing.assert_allclose(probs.sum(-1), 1.0, rtol=1e-6)
+    samples = jax.random.categorical(jax.random.PRNGKey(2), logits, shape=(500, E))
+    assert bool(jnp.take_along_axis(obs.action_mask, samples.T, axis=-1).all())
+    valid_logits = np.asarray(logits)[np.asarray(obs.action_mask)]
+    assert np.all(np.abs(valid_logits) <= 10.0)  # tanh clipping C = 10
+
+
+def test_hybrid_log_prob_equals_direct_computation(model):
+    net, params, apply, obs = model
+    first = jnp.arange(E) % 2 == 0
+    logits, _, talents = apply(params, obs, first)
+    action = jax.random.categorical(jax.random.PRNGKey(3), logits)
+    y = talents.sample(jax.random.PRNGKey(4), (E,))
+    got = hybrid_log_prob(logits, action, talents, y, first)
+
+    lg = np.asarray(logits, np.float64)
+    p = np.exp(lg - lg.max(-1, keepdims=True))
+    p /= p.sum(-1, keepdims=True)
+    mu, sd = np.asarray(talents.mean, np.float64), np.exp(np.asarray(talents.log_std, np.float64))
+    yn = np.asarray(y, np.float64)
+    normal = -0.5 * ((yn - mu) / sd) ** 2 - np.log(sd * math.sqrt(2 * math.pi))
+    want = np.log(p[np.arange(E), np.asarray(action)]) + np.asarray(first) * normal.sum(-1)
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5)
+
+    entropy = hybrid_entropy(logits, talents, first)
+    cat_entropy = -np.sum(np.where(p > 0, p * np.log(np.where(p > 0, p, 1.0)), 0.0), -1)
+    normal_entropy = np.sum(np.log(sd) + 0.5 * math.log(2 * math.pi * math.e))
+    np.testing.assert_allclose(entropy, cat_entropy + np.asarray(first) * normal_entropy, rtol=1e-5, atol=1e-5)
+    assert bool(jnp.isfinite(jax.grad(lambda lg: hybrid_entropy(lg, talents, first).sum())(logits)).all())
+
+
+def test_gcapcn_is_permutation_equivariant():
+    obs = random_obs(jax.random.PRNGKey(5), batch=())
+    x, adj, mask = obs.buildings, obs.bld_adj, obs.bld_mask
+    enc = GCAPCN(width=16, moments=3, hops=2, layers=2)
+    params = jax.jit(enc.init)(jax.random.PRNGKey(6), x, adj, mask)
+    apply = jax.jit(enc.apply)
+    out = apply(params, x, adj, mask)
+    perm = jax.random.permutation(jax.random.PRNGKey(7), B)
+    out_perm = apply(params, x[perm], adj[perm][:, perm], mask[perm])
+    np.testing.assert_allclose(out_perm, out[perm], rtol=1e-5, atol=1e-5)
+    # What a padded slot holds changes nothing, and its embedding is zero.
+    junk = jnp.where(mask[:, None], x, 123.0)
+    np.testing.assert_allclose(apply(params, junk, adj + (~mask)[:, None], mask), out, rtol=1e-5, atol=1e-5)
+    assert bool((out[~mask] == 0).all())
+
+
+def test_talent_head_samples_decode_inside_the_band():
+    head = TalentHead(init_log_std=math.log(2.0))  # a wide Normal: many samples fall outside [0, 1]
+    dist = jax.jit(lambda k: head.apply(head.init(k)))(jax.random.PRNGKey(0))
+    np.testing.assert_allclose(dist.mean, 0.5)
+    y = dist.sample(jax.random.PRNGKey(1), (4096,))
+    assert float((jnp.abs(y - 0.5) > 0.5).mean()) > 0.5
+    talents = decode_sample(stand_in_decode, y)
+    lo, hi = stand_in_decode(jnp.zeros(2)), stand_in_decode(jnp.ones(2))
+    corners = stand_in_decode(jnp.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0]]))
+    assert bool(jnp.all(talents[:, 0] >= lo[0]) & jnp.all(talents[:, 0] <= hi[0]))
+    assert bool(jnp.all(talents[:, 1] >= corners[:, 1].min()) & jnp.all(talents[:, 1] <= corners[:, 1].max()))
+    assert bool(jnp.isfinite(talents).all())
+    assert MASKED_LOGIT < -1e8

@@ -1,0 +1,211 @@
+"""PPO: GAE against a plain-Python reference, one trace per train call, chunked = uninterrupted,
+checkpoint resume bit for bit, learning on the real simulator, and 2-device data parallelism."""
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from flax import struct
+
+from swarmjax.env.types import FIRST, LAST, MID, Observation, TimeStep
+from swarmjax.train.checkpoint import CheckpointStore
+from swarmjax.train.config import TrainConfig
+from swarmjax.train.ppo import gae, make_train, make_trainer
+
+# --------------------------------------------------------------------------- a toy environment
+
+
+@struct.dataclass
+class ToyState:
+    goal: jnp.ndarray
+    t: jnp.ndarray
+    talents: jnp.ndarray
+    key: jnp.ndarray
+
+
+class ToyEnv:
+    """Pick the building whose probability feature is 1 within 4 tries; auto-resets.
+
+    Success pays ``1 - |search talent - 0.2|`` so the talent head has something to learn. It
+    compiles in a second, for the tests about the training loop itself.
+    """
+
+    U, G, B, A = 2, 2, 4, 2
+    num_actions = 3 * B
+
+    def _obs(self, s):
+        z = lambda *shape: jnp.zeros(shape)  # noqa: E731
+        U, G, B, A = self.U, self.G, self.B, self.A
+        return Observation(
+            mission=z(3), uav=z(U, 5), uav_adj=z(U, U), uav_mask=jnp.ones(U, bool),
+            ugv=z(G, 6), ugv_adj=z(G, G), ugv_mask=jnp.ones(G, bool),
+            buildings=z(B, 5).at[:, 2].set(jax.nn.one_hot(s.goal, B)), bld_adj=1.0 - jnp.eye(B),
+            bld_mask=jnp.ones(B, bool), adversaries=z(A, 3), adv_adj=z(A, A), adv_mask=jnp.zeros(A, bool),
+            acting=z(4), talents=s.talents / jnp.array([1.0, 30.0, 14_000.0]),
+            action_mask=jnp.arange(3 * B) < B,
+        )  # fmt: skip
+
+    def _extras(self, ret, success, s):
+        return {"return": ret, "success": success, "survival": jnp.float32(1), "time_s": s.t.astype(jnp.float32)}
+
+    def reset(self, key, params):
+        k_goal, k_next = jax.random.split(key)
+        s = ToyState(jax.random.randint(k_goal, (), 0, self.B), jnp.int32(0), params.talents, k_next)
+        extras = self._extras(jnp.float32(0), False, s)
+        return s, TimeStep(jnp.int32(FIRST), jnp.float32(0), jnp.float32(1), self._obs(s), extras)
+
+    def step(self, s, action, reset_params):
+        hit = action % self.B == s.goal
+        s = s.replace(t=s.t + 1)
+        done = hit | (s.t >= 4)
+        reward = jnp.where(hit, 1.0 - jnp.abs(s.talents[0] - 0.2), jnp.where(done, -1.0, 0.0)).astype(jnp.float32)
+        key, k_reset = jax.random.split(s.key)
+        fresh, fresh_ts = self.reset(k_reset, reset_params)
+        pick = lambda a, b: jax.tree.map(lambda x, y: jnp.where(done, x, y), a, b)  # noqa: E731
+        ts = TimeStep(
+            jnp.where(done, LAST, MID).astype(jnp.int32), reward, jnp.where(done, 0.0, 1.0).astype(jnp.float32),
+            pick(fresh_ts.observation, self._obs(s)), self._extras(reward, hit, s),
+        )  # fmt: skip
+        return pick(fresh, s.replace(key=key)), ts
+
+
+def stand_in_decode(y):
+    """A stand-in Pareto decoder: search in [0, 1], cruise 15..30 m/s, range falling with both."""
+    return jnp.stack([y[..., 0], 15.0 + 15.0 * y[..., 1], 14_000.0 - 6_000.0 * y[..., 0] - 6_000.0 * y[..., 1]], -1)
+
+
+TINY = TrainConfig(
+    total_steps=32 * 8 * 8, num_envs=32, num_steps=8, update_epochs=2, num_minibatches=2,
+    width=8, moments=2, hops=1, heads=2, lr=3e-3, anneal_lr=False,  # runs of any length share one program
+)  # fmt: skip
+
+
+# --------------------------------------------------------------------------- GAE
+
+
+def gae_reference(rewards, values, last_value, conts, gamma, lam):
+    T = len(rewards)
+    adv = [0.0] * T
+    next_adv, next_value = 0.0, last_value
+    for t in reversed(range(T)):
+        delta = rewards[t] + gamma * conts[t] * next_value - values[t]
+        next_adv = delta + gamma * lam * conts[t] * next_adv
+        adv[t], next_value = next_adv, values[t]
+    return adv
+
+
+def test_gae_matches_plain_python():
+    rng = np.random.default_rng(0)
+    T, E = 12, 3
+    rewards, values = rng.normal(size=(T, E)), rng.normal(size=(T, E))
+    conts = (rng.random((T, E)) > 0.25).astype(float)
+    last_value = rng.normal(size=E)
+    adv, target = gae(*(jnp.asarray(a, jnp.float32) for a in (rewards, values, last_value, conts)), 0.97, 0.9)
+    for e in range(E):
+        want = gae_reference(rewards[:, e], values[:, e], last_value[e], conts[:, e], 0.97, 0.9)
+        np.testing.assert_allclose(adv[:, e], want, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(target, np.asarray(adv) + values, rtol=1e-5, atol=1e-5)
+
+
+# --------------------------------------------------------------------------- the training loop (toy env)
+
+
+class CountingEnv(ToyEnv):
+    traces = 0
+
+    def step(self, s, action, reset_params):
+        CountingEnv.traces += 1  # runs only while JAX traces
+        return super().step(s, action, reset_params)
+
+
+@pytest.fixture(scope="module")
+def toy():
+    """One trainer, its jitted ``init`` and two-update chunk, shared by the tests below."""
+    trainer = make_trainer(TINY, CountingEnv(), decode=stand_in_decode)
+    init = jax.jit(trainer.init)
+    chunk = jax.jit(lambda s: trainer.update_chunk(s, 2))
+    return trainer, init, chunk
+
+
+def test_train_traces_once_and_equals_its_chunks(toy):
+    trainer, init, chunk = toy
+    config = TINY.replace(total_steps=TINY.batch_size * 4)
+    CountingEnv.traces = 0
+    train = jax.jit(make_train(config, CountingEnv(), decode=stand_in_decode))
+    state, metrics = train(jax.random.PRNGKey(0))
+    jax.block_until_ready(train(jax.random.PRNGKey(1)))
+    assert CountingEnv.traces == 1  # one trace of the step for the whole run, and no retrace
+    assert metrics["return"].shape == (config.num_updates,)
+
+    chunked, m1 = chunk(init(jax.random.PRNGKey(0)))
+    chunked, m2 = chunk(chunked)
+    for a, b in zip(jax.tree.leaves(state), jax.tree.leaves(chunked)):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(metrics["return"], np.concatenate([m1["return"], m2["return"]]))
+
+
+def test_resume_from_checkpoint_is_bit_for_bit(toy, tmp_path):
+    _, init, chunk = toy
+    state = init(jax.random.PRNGKey(2))
+    half, _ = chunk(state)
+    store = CheckpointStore(tmp_path / "checkpoints")
+    store.save(2, half)
+    store.close()
+    uninterrupted, metrics = chunk(half)
+    restored = CheckpointStore(tmp_path / "checkpoints").restore(state)
+    resumed, resumed_metrics = chunk(restored)
+    for a, b in zip(jax.tree.leaves(uninterrupted), jax.tree.leaves(resumed)):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(metrics["return"], resumed_metrics["return"])
+
+
+def test_policy_and_talent_head_learn(toy):
+    trainer, init, chunk = toy
+    state = init(jax.random.PRNGKey(3))
+    history = []
+    for _ in range(20):
+        state, metrics = chunk(state)
+        history.append(metrics)
+    success = np.concatenate([m["success"] for m in history])
+    search = np.concatenate([m["talents"][:, 0] for m in history])
+    std = np.concatenate([m["talent_std"][:, 0] for m in history])
+    assert success[-5:].mean() > success[:2].mean() + 0.1
+    assert search[0] > 0.45 and search[-1] < search[0] - 0.05  # towards the toy's optimum 0.2
+    assert std[-1] < std[0]  # more confident as it learns
+    assert bool(jnp.all(jnp.isfinite(jnp.asarray(jax.tree.leaves(state.params)[0]))))
+
+
+# --------------------------------------------------------------------------- two devices
+
+
+def test_two_device_training(tmp_path):
+    script = textwrap.dedent(
+        f"""
+        import sys, json
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        import jax, numpy as np
+        from test_ppo import TINY, ToyEnv, stand_in_decode
+        from swarmjax.train.run import train_run
+        assert len(jax.devices()) == 2
+        config = TINY.replace(total_steps=32 * 8 * 30)
+        train_run({str(tmp_path / "run")!r}, config, seeds=2, devices=2, progress=False,
+                  env=ToyEnv(), talents={{"decode": stand_in_decode}})
+        rows = [json.loads(l) for l in open({str(tmp_path / "run" / "metrics.jsonl")!r})]
+        first = np.mean([r["success"] for r in rows[:4]]); last = np.mean([r["success"] for r in rows[-4:]])
+        print(json.dumps({{"first": first, "last": last, "rows": len(rows)}}))
+        """
+    )
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
+    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    import json
+
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["rows"] == 2 * 30
+    assert out["last"] > out["first"] + 0.1
