@@ -83,8 +83,12 @@ def test_constrained_problem_reaches_a_feasible_front():
 def test_repeated_calls_compile_once(zdt1_result):
     before = nsga2._run._cache_size()
     again = [_solve(PROBLEMS["zdt1"], seed=s, history=True) for s in (1, 2)]
+    p = PROBLEMS["zdt1"]
+    typed = nsga2.minimize(p.fn, p.lower, p.upper, key=jax.random.key(1), pop_size=POP, n_gen=GENS, n_runs=RUNS,
+                           history=True)
     assert nsga2._run._cache_size() == before
     assert not np.allclose(again[0].x, again[1].x)  # different keys, different runs
+    np.testing.assert_array_equal(typed.x, again[0].x)  # a typed key is the raw key it wraps
 
 
 def test_bad_bounds_and_sizes_are_user_errors():
@@ -92,6 +96,9 @@ def test_bad_bounds_and_sizes_are_user_errors():
         nsga2.minimize(PROBLEMS["zdt1"].fn, np.ones(30), np.zeros(30), key=jax.random.PRNGKey(0), pop_size=4, n_gen=2)
     with pytest.raises(SwarmjaxError, match="one length"):
         nsga2.default_params(np.zeros(3), np.ones(4))
+    with pytest.raises(SwarmjaxError, match="Threefry"):
+        nsga2.minimize(PROBLEMS["zdt1"].fn, np.zeros(30), np.ones(30), key=jnp.zeros(3, jnp.uint32), pop_size=4,
+                       n_gen=2)
     with pytest.raises(SwarmjaxError, match="pop_size"):
         nsga2.minimize(PROBLEMS["zdt1"].fn, np.zeros(30), np.ones(30), key=jax.random.PRNGKey(0), pop_size=1, n_gen=2)
 
@@ -112,6 +119,11 @@ def test_invalid_objectives_are_infeasible_and_lose():
     # Survival keeps the two valid designs, the feasible one ranked first.
     np.testing.assert_array_equal(np.asarray(state.x), np.asarray(x[jnp.array([0, 2])]))
     assert list(np.asarray(state.rank)) == [0, 1]
+    # A first generation with invalid designs keeps them all, with their own objectives: the empty
+    # state's placeholders, which tie with invalid designs in the ranking, never survive.
+    first = jax.jit(lambda x, f, g: nsga2.init(x, f, g, params))(x[1:], f[1:], g[1:])
+    np.testing.assert_array_equal(np.asarray(first.x), np.asarray(x[jnp.array([2, 1, 3])]))
+    np.testing.assert_array_equal(np.asarray(first.f), np.asarray(f[jnp.array([2, 1, 3])]))
 
 
 def _brute_force_fronts(f):

@@ -1,8 +1,30 @@
-"""`swarmjax codesign`: not built yet."""
+"""``swarmjax codesign``: the whole co-design study (paper section 5) in one resumable command."""
 
-from swarmjax.commands import not_built
+from __future__ import annotations
+
+import argparse
 
 
 def register(sub) -> None:
-    p = sub.add_parser("codesign", help="(not built yet)")
-    p.set_defaults(func=not_built("codesign", "see the open issues"))
+    p = sub.add_parser("codesign", help="run the co-design study: Pareto, training, baseline, MDPSO, evaluation, report")
+    p.add_argument("--preset", choices=("quick", "paper"), default="quick", help="training preset (default quick)")
+    p.add_argument("--map", dest="map_path", help="compiled MAP.npz (default: the embedded Helsinki map)")
+    p.add_argument("--seeds", type=int, default=3, help="training seeds per policy (default 3)")
+    p.add_argument("--episodes", type=int, default=250, help="test episodes per seed and policy (default 250)")
+    p.add_argument("--steps", type=int, help="training decisions per seed (default: the preset's)")
+    p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
+    p.add_argument("--out", required=True, help="study folder; re-running with it reuses finished stages")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from swarmjax.study.codesign import StudyConfig, run_codesign
+
+    cfg = StudyConfig(
+        preset=args.preset, map_path=args.map_path, seeds=args.seeds, episodes=args.episodes,
+        steps=args.steps, seed=args.seed,
+    )
+    report = run_codesign(args.out, cfg)
+    print(report["effect"])
+    print(f"report: {args.out}/report.md")
+    return 0

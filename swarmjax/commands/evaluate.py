@@ -1,7 +1,8 @@
 """``swarmjax evaluate (RUN | --policy random|greedy)``: success, reward, survival, completion time.
 
-Prints a short table, or with ``--json`` one JSON object with the SPEC section 7 keys. ``--replay``
-draws one greedy/random episode of the first bank scenario to a PNG.
+Prints a short table, or with ``--json`` one JSON object with the SPEC section 7 keys. A RUN is
+tested as in the paper's testing phase: deterministic actions and talents, every training seed,
+intervals over the seeds. ``--replay`` draws one episode of the first bank scenario to a PNG.
 """
 
 from __future__ import annotations
@@ -15,8 +16,7 @@ from swarmjax.errors import SwarmjaxError
 
 def register(sub) -> None:
     p = sub.add_parser("evaluate", help="evaluate a policy on the train or test scenarios")
-    # A trained RUN directory is the training engineer's; the argument is reserved here.
-    p.add_argument("run", nargs="?", metavar="RUN", help="a training run directory (not built yet)")
+    p.add_argument("run", nargs="?", metavar="RUN", help="a training run directory (swarmjax train --out RUN)")
     p.add_argument("--policy", choices=("random", "greedy"), help="a baseline policy instead of a RUN")
     p.add_argument("--map", metavar="MAP.npz", help="a compiled map (default: the embedded one)")
     p.add_argument("--scenarios", choices=("test", "train"), default="test")
@@ -29,10 +29,8 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.run is not None:
-        raise SwarmjaxError("evaluating a training RUN is not built yet; use --policy random|greedy")
-    if args.policy is None:
-        raise SwarmjaxError("give a RUN directory or --policy random|greedy")
+    if (args.run is None) == (args.policy is None):
+        raise SwarmjaxError("give either a RUN directory or --policy random|greedy")
     if args.episodes < 1 or args.seeds < 1:
         raise SwarmjaxError("--episodes and --seeds must be at least 1")
 
@@ -47,23 +45,33 @@ def run(args: argparse.Namespace) -> int:
     config = EnvConfig()
     bank = scenario_bank(city, config, args.scenarios)
     env = SwarmEnv(city, config, bank.generator())
-    policy = {"random": random_policy, "greedy": greedy_policy}[args.policy]
-    result = evaluate(
-        env, policy, scenarios=bank, episodes=args.episodes, seeds=args.seeds, key=jax.random.key(args.seed)
-    )
-    result |= {"policy": args.policy, "scenarios": args.scenarios, "bank": bank.source}
+    key = jax.random.key(args.seed)
+    if args.run is not None:
+        from swarmjax.study.trained import evaluate_run
+        from swarmjax.train.run import load_policy
+
+        result = evaluate_run(args.run, env, bank.generator(), episodes=args.episodes, key=key)
+        name = f"trained ({result['mode']})"
+        policy, talents = load_policy(args.run)
+    else:
+        name = args.policy
+        policy = {"random": random_policy, "greedy": greedy_policy}[args.policy]
+        talents = None
+        result = evaluate(env, policy, scenarios=bank, episodes=args.episodes, seeds=args.seeds, key=key)
+    result |= {"policy": name, "scenarios": args.scenarios, "bank": bank.source}
     if args.replay:
         from swarmjax.env.render import play_episode, replay_png
 
-        trajectory = play_episode(env, policy, bank.generator().get(0), jax.random.key(args.seed))
-        replay_png(args.replay, city, trajectory, title=f"{args.policy} on {args.scenarios} scenario 0")
+        params = None if talents is None else env.make_params(talents)
+        trajectory = play_episode(env, policy, bank.generator().get(0), key, params=params)
+        replay_png(args.replay, city, trajectory, title=f"{name} on {args.scenarios} scenario 0")
         result["replay"] = args.replay
     if args.json:
         sys.stdout.write(json.dumps(result, indent=2) + "\n")
     else:
         ci = result["ci95"]
         fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
-        sys.stdout.write(f"{args.policy} policy, {result['episodes']} episodes on the {args.scenarios} bank\n")
+        sys.stdout.write(f"{name} policy, {result['episodes']} episodes on the {args.scenarios} bank\n")
         for name in ("success_rate", "reward_mean", "survival_rate", "completion_time_s"):
             lo, hi = ci[name]
             sys.stdout.write(f"  {name:18s} {fmt(result[name]):>9s}  95% CI [{fmt(lo)}, {fmt(hi)}]\n")

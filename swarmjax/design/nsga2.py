@@ -25,6 +25,7 @@ generations evaluate ``pop_size * n_gen`` designs.
 
 from __future__ import annotations
 
+import math
 from functools import partial
 from typing import Callable, NamedTuple, Optional
 
@@ -32,6 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
+from jax.extend.random import threefry_2x32
 
 from swarmjax.design._rng import uniforms
 from swarmjax.errors import SwarmjaxError
@@ -142,17 +144,43 @@ def _ranking_objectives(f: jnp.ndarray, violation: jnp.ndarray) -> jnp.ndarray:
     return jnp.where(jnp.isinf(violation)[:, None], 0.0, f)
 
 
+def _feasibility_rules(pareto, v_a, v_b):
+    """Deb's rules on top of Pareto dominance ``pareto: bool[...]`` for violations ``v_a, v_b`` (broadcast)."""
+    feasible_a, feasible_b = v_a <= 0, v_b <= 0
+    return jnp.where(feasible_a & feasible_b, pareto, feasible_a & ~feasible_b | (~feasible_b & (v_a < v_b)))
+
+
 def constrained_dominates(f_a, v_a, f_b, v_b) -> jnp.ndarray:
     """Does design ``a`` (objectives ``f32[..., M]``, violation ``f32[...]``) dominate ``b`` under Deb's
     feasibility rules? Broadcasts over leading axes."""
-    feasible_a, feasible_b = v_a <= 0, v_b <= 0
     pareto = jnp.all(f_a <= f_b, axis=-1) & jnp.any(f_a < f_b, axis=-1)
-    return jnp.where(feasible_a & feasible_b, pareto, feasible_a & ~feasible_b | (~feasible_b & (v_a < v_b)))
+    return _feasibility_rules(pareto, v_a, v_b)
+
+
+def _weak_dominance_both_ways(f: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """``bool[K, K]`` pair for ``f: f32[K, M]``: ``[i, j]`` says ``f[i] <= f[j]``, resp. ``f[i] >= f[j]``,
+    in every objective.
+
+    Comparing objective planes ``[M, K, K]`` and reducing over the leading axis vectorises on CPU;
+    reducing a trailing axis of length ``M`` does not, and neither does transposing a ``[K, K]`` result.
+    """
+    a, b = f.T[:, :, None], f.T[:, None, :]
+    return jnp.all(a <= b, axis=0), jnp.all(a >= b, axis=0)
+
+
+def _dominates_and_copies(f, violation):
+    """Constrained domination ``bool[K, K]`` (as :func:`dominates`) and the copy matrix ``bool[K, K]``
+    (equal objectives) of ``f: f32[K, M]`` with violations ``f32[K]``."""
+    # Strict Pareto dominance is weak dominance one way only, and exact copies weakly dominate
+    # each other both ways: one pass over the objective planes serves the ranking and the crowding.
+    le, ge = _weak_dominance_both_ways(f)
+    same = le & ge
+    return _feasibility_rules(le & ~ge, violation[:, None], violation[None, :]), same
 
 
 def dominates(f: jnp.ndarray, violation: jnp.ndarray) -> jnp.ndarray:
     """Constrained-domination matrix ``bool[K, K]``: entry ``[i, j]`` says design ``i`` dominates ``j``."""
-    return constrained_dominates(f[:, None, :], violation[:, None], f[None, :, :], violation[None, :])
+    return _dominates_and_copies(f, violation)[0]
 
 
 def non_dominated_rank(dom: jnp.ndarray, n_needed: Optional[int] = None) -> jnp.ndarray:
@@ -188,11 +216,17 @@ def crowding_distance(f: jnp.ndarray, rank: jnp.ndarray) -> jnp.ndarray:
     lower or equal rank) - 1, counted per design by dense comparison (cheaper to compile and run on
     CPU than segment reductions or scans).
     """
+    le, ge = _weak_dominance_both_ways(f)
+    return _crowding(f, rank, le & ge)
+
+
+def _crowding(f, rank, same):
+    """:func:`crowding_distance` given the copy matrix ``same: bool[K, K]`` (equal objectives)."""
     k = f.shape[0]
     index = jnp.arange(k)
     lower_rank = rank[None, :] < rank[:, None]
     first_of_front = jnp.sum(lower_rank, axis=1)
-    last_of_front = k - 1 - jnp.sum(lower_rank.T, axis=1)
+    last_of_front = k - 1 - jnp.sum(lower_rank, axis=0)
 
     def one_objective(values):
         order = jnp.lexsort((values, rank))
@@ -207,15 +241,15 @@ def crowding_distance(f: jnp.ndarray, rank: jnp.ndarray) -> jnp.ndarray:
     distance = jnp.sum(jax.vmap(one_objective, in_axes=1)(f), axis=0)
     # A copy of an earlier design in objective space adds no diversity: give it none, so survival
     # drops copies first (as pymoo does); otherwise copies crowd out distinct designs.
-    same = jnp.all(f[:, None, :] == f[None, :, :], axis=-1)
     copy = jnp.any(same & (index[None, :] < index[:, None]), axis=1)
     return jnp.where(copy, 0.0, distance)
 
 
 def _rank_and_crowd(f, violation, n_needed=None):
     fr = _ranking_objectives(f, violation)
-    rank = non_dominated_rank(dominates(fr, violation), n_needed)
-    return rank, crowding_distance(fr, rank)
+    dom, same = _dominates_and_copies(fr, violation)
+    rank = non_dominated_rank(dom, n_needed)
+    return rank, _crowding(fr, rank, same)
 
 
 def non_dominated(f: jnp.ndarray, valid: Optional[jnp.ndarray] = None) -> jnp.ndarray:
@@ -250,6 +284,12 @@ def _tournament(u, rank, crowding, n):
     return jnp.where(a_wins, a, b)
 
 
+def _pow(base, exponent):
+    # XLA's CPU backend lowers ``**`` with a non-integer exponent to scalar libm calls; exp and log
+    # vectorise, which makes SBX 2.3x faster (bases here are >= 0, and 0 maps to 0 as it should).
+    return jnp.exp(exponent * jnp.log(base))
+
+
 def _sbx(draws, p1, p2, params: Params):
     """Two children ``f32[P, D]`` from parent pairs ``p1, p2: f32[P, D]`` by bounded SBX.
 
@@ -267,9 +307,9 @@ def _sbx(draws, p1, p2, params: Params):
     def spread(room):
         # The spread factor is drawn from SBX's polynomial density truncated to keep the child in bounds.
         beta = 1.0 + 2.0 * room / safe_gap
-        alpha = 2.0 - beta ** -(params.crossover_eta + 1.0)
-        inside = u <= 1.0 / alpha
-        return jnp.where(inside, (u * alpha) ** power, (1.0 / jnp.maximum(2.0 - u * alpha, 1e-30)) ** power)
+        alpha = 2.0 - _pow(beta, -(params.crossover_eta + 1.0))
+        ua = u * alpha
+        return _pow(jnp.where(u <= 1.0 / alpha, ua, 1.0 / jnp.maximum(2.0 - ua, 1e-30)), power)
 
     c1 = 0.5 * (y1 + y2 - spread(y1 - lo) * gap)
     c2 = 0.5 * (y1 + y2 + spread(hi - y2) * gap)
@@ -294,10 +334,11 @@ def _polynomial_mutation(u, x, params: Params):
     eta = params.mutation_eta
     left = u < 0.5
     # The perturbation's density vanishes at the bound on the side it moves towards.
-    room = 1.0 - jnp.where(left, x - lo, hi - x) / safe_span
+    # (clamped at 0: rounding can push it a hair below, where the logarithm in _pow is NaN)
+    room = jnp.maximum(1.0 - jnp.where(left, x - lo, hi - x) / safe_span, 0.0)
     weight = jnp.where(left, 1.0 - 2.0 * u, 2.0 * u - 1.0)
-    base = jnp.where(left, 2.0 * u, 2.0 * (1.0 - u)) + weight * room ** (eta + 1.0)
-    magnitude = base ** (1.0 / (eta + 1.0))
+    base = jnp.where(left, 2.0 * u, 2.0 * (1.0 - u)) + weight * _pow(room, eta + 1.0)
+    magnitude = _pow(base, 1.0 / (eta + 1.0))
     delta = jnp.where(left, magnitude - 1.0, 1.0 - magnitude)
     return jnp.clip(jnp.where(mutate, x + delta * span, x), lo, hi)
 
@@ -318,7 +359,8 @@ def _constraint_values(g, n):
 
 
 def empty_state(x: jnp.ndarray, n_obj: int) -> State:
-    """A population of placeholders shaped like ``x: f32[N, D]`` that every evaluated design beats.
+    """A population of placeholders shaped like ``x: f32[N, D]`` that every evaluated design beats
+    (:func:`tell` ranks them below even invalid designs).
 
     Telling the initial population to it (see :func:`init`) ranks the first generation with the same
     code as every later one, so :func:`minimize` compiles the ranking once.
@@ -340,15 +382,27 @@ def init(x: jnp.ndarray, f: jnp.ndarray, g: Optional[jnp.ndarray], params: Param
     return tell(x, f, g, empty_state(x, f.shape[-1]), params)
 
 
-def ask(key: jax.Array, state: State, params: Params) -> jnp.ndarray:
-    """``N`` offspring ``f32[N, D]`` by tournament selection, SBX and polynomial mutation."""
-    n, d = state.x.shape
+def _draw_shapes(n: int, d: int) -> tuple[tuple[int, ...], ...]:
+    """Shapes of the uniforms one generation of ``n`` designs in ``d`` variables consumes:
+    tournament permutations, then SBX's three arrays (see :func:`_sbx`), then mutation."""
     n_pairs = (n + 1) // 2
     n_perms = -(-4 * n_pairs // n)  # two contestants for each of the 2 * n_pairs parents
-    u_sel, *u_sbx, u_mut = uniforms(key, (n_perms, n), (n_pairs, 1), (n_pairs, d), (n_pairs, d), (n, d))
+    return (n_perms, n), (n_pairs, 1), (n_pairs, d), (n_pairs, d), (n, d)
+
+
+def _offspring(draws, state: State, params: Params) -> jnp.ndarray:
+    """``N`` offspring ``f32[N, D]`` of ``state`` from uniforms shaped by :func:`_draw_shapes`."""
+    u_sel, *u_sbx, u_mut = draws
+    n = state.x.shape[0]
+    n_pairs = u_sbx[0].shape[0]
     parents = state.x[_tournament(u_sel, state.rank, state.crowding, 2 * n_pairs)]
     c1, c2 = _sbx(u_sbx, parents[:n_pairs], parents[n_pairs:], params)
     return _polynomial_mutation(u_mut, jnp.concatenate([c1, c2])[:n], params)
+
+
+def ask(key: jax.Array, state: State, params: Params) -> jnp.ndarray:
+    """``N`` offspring ``f32[N, D]`` by tournament selection, SBX and polynomial mutation."""
+    return _offspring(uniforms(key, *_draw_shapes(*state.x.shape)), state, params)
 
 
 def tell(x: jnp.ndarray, f: jnp.ndarray, g: Optional[jnp.ndarray], state: State, params: Params) -> State:
@@ -359,8 +413,11 @@ def tell(x: jnp.ndarray, f: jnp.ndarray, g: Optional[jnp.ndarray], state: State,
     f_all = jnp.concatenate([state.f, f])
     v_all = jnp.concatenate([state.violation, total_violation(f, _constraint_values(g, x.shape[0]))])
     rank, crowding = _rank_and_crowd(f_all, v_all, n_needed=n)
+    # The placeholders of an empty state (generation 0) tie with invalid designs in the ranking;
+    # ordering them after every rank keeps them out of the first generation.
+    placeholder = (jnp.arange(2 * n) < n) & (state.generation == 0)
     # Survivors keep the rank and crowding they had in the merged population, as in Deb et al. 2002.
-    keep = jnp.lexsort((-crowding, rank))[:n]
+    keep = jnp.lexsort((-crowding, jnp.where(placeholder, 2 * n + 1, rank)))[:n]
     return State(
         x=x_all[keep],
         f=f_all[keep],
@@ -382,28 +439,47 @@ def _evaluate(fn, constraints, x):
     return f, g
 
 
+def _stream_uniforms(key: jnp.ndarray, stream: jnp.ndarray, shapes) -> list[jnp.ndarray]:
+    """Independent ``U[0, 1)`` arrays of ``shapes`` for one stream (run and generation) of ``key: u32[2]``.
+
+    Threefry is a counter-based generator: hashing the counter pairs ``(stream, 0 .. S - 1)`` gives
+    every run and generation its own numbers from one hash in the whole program. Deriving keys with
+    ``split`` or ``fold_in`` would add a hash per call site, and each costs about 0.3 s of compilation.
+    """
+    sizes = [math.prod(s) for s in shapes]
+    half = -(-sum(sizes) // 2)  # each counter pair hashes to two words
+    counters = jnp.concatenate([jnp.full(half, stream, jnp.uint32), jnp.arange(half, dtype=jnp.uint32)])
+    bits = threefry_2x32(key, counters)
+    # The top 23 bits as the mantissa of a float in [1, 2), as jax.random.uniform does.
+    flat = jax.lax.bitcast_convert_type((bits >> 9) | np.uint32(0x3F800000), jnp.float32) - 1.0
+    starts = np.cumsum([0] + sizes)
+    return [flat[a : a + size].reshape(shape) for a, size, shape in zip(starts, sizes, shapes)]
+
+
 @partial(jax.jit, static_argnames=("fn", "constraints", "pop_size", "n_gen", "n_runs", "history"))
 def _run(key, params, *, fn, constraints, pop_size, n_gen, n_runs, history):
     n_obj = jax.eval_shape(fn, params.lower).shape[0]
-    # One key per run and generation from one split; each random call site costs compile time.
-    keys = jax.random.split(key, (n_runs, n_gen))
+    shapes = _draw_shapes(pop_size, params.lower.shape[0])
+    streams = jnp.arange(n_runs * n_gen, dtype=jnp.uint32).reshape(n_runs, n_gen)
     first_generation = jnp.arange(n_gen) == 0
 
-    def one_run(run_keys):
-        x0 = initial_population(run_keys[0], params, pop_size)
-
-        # The first step tells the initial population to an empty one (its offspring are unused),
-        # so a single ask, evaluation and tell are compiled for all generations.
+    def one_run(run_streams):
+        # The first step tells the initial population to an empty one, so a single ask, evaluation
+        # and tell are compiled for all generations. Its offspring are unused, and its mutation
+        # uniforms (one per variable) place the initial population instead.
         def generation(state, inputs):
-            gen_key, is_first = inputs
-            x = jnp.where(is_first, x0, ask(gen_key, state, params))
+            stream, is_first = inputs
+            draws = _stream_uniforms(key, stream, shapes)
+            x0 = params.lower + draws[-1] * (params.upper - params.lower)
+            x = jnp.where(is_first, x0, _offspring(draws, state, params))
             state = tell(x, *_evaluate(fn, constraints, x), state, params)
             return state, (state.f, state.violation <= 0) if history else None
 
-        last, trace = jax.lax.scan(generation, empty_state(x0, n_obj), (run_keys, first_generation))
+        empty = empty_state(jnp.broadcast_to(params.lower, (pop_size, params.lower.shape[0])), n_obj)
+        last, trace = jax.lax.scan(generation, empty, (run_streams, first_generation))
         return last.x, last.f, last.violation <= 0, trace
 
-    return jax.vmap(one_run)(keys)
+    return jax.vmap(one_run)(streams)
 
 
 def minimize(
@@ -423,7 +499,8 @@ def minimize(
     Args:
         fn: pure JAX objectives of one design (minimised; negate to maximise).
         lower, upper: ``f32[D]`` bounds.
-        key: PRNG key; run ``r`` uses ``split(key, n_runs)[r]``.
+        key: PRNG key (Threefry, the JAX default); run ``r`` and generation ``g`` draw from
+            counter stream ``r * n_gen + g`` of it.
         pop_size: population size ``N`` (also the offspring count per generation).
         n_gen: generations, the initial population counting as the first (as in pymoo).
         n_runs: independent runs ``R``, ``vmap``ped in one ``jit``.
@@ -434,7 +511,8 @@ def minimize(
         :class:`Result` with the final populations.
 
     Raises:
-        SwarmjaxError: invalid bounds or sizes, or ``fn`` does not return a 1-D objective vector.
+        SwarmjaxError: invalid bounds or sizes, a key that is not one Threefry key, or ``fn`` does not
+            return a 1-D objective vector.
     """
     params = default_params(lower, upper)
     if pop_size < 2 or n_gen < 1 or n_runs < 1:
@@ -443,6 +521,9 @@ def minimize(
     out = jax.eval_shape(fn, probe)
     if getattr(out, "ndim", None) != 1:
         raise SwarmjaxError(f"the objective function must return a 1-D vector for one design, got {out}")
+    key = jax.random.key_data(key) if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else jnp.asarray(key)
+    if key.shape != (2,) or key.dtype != jnp.uint32:
+        raise SwarmjaxError(f"need a single Threefry PRNG key (jax.random.key or PRNGKey), got {key.dtype}{key.shape}")
     x, f, feasible, trace = _run(
         key, params, fn=fn, constraints=constraints, pop_size=pop_size, n_gen=n_gen, n_runs=n_runs, history=history
     )

@@ -255,6 +255,25 @@ def _finish(run: Path, trainer: Trainer, state: TrainState, seeds: int, config: 
 Policy = Callable[[jax.Array, Observation], jnp.ndarray]
 
 
+def load_run(run_dir: str | Path):
+    """``(network, params stacked over seeds, talents f32[S, 3], talents.json)`` of a finished run."""
+    run = Path(run_dir)
+    config = TrainConfig.from_dict(read_meta(run)["train"])
+    talents_path = run / "talents.json"
+    if not talents_path.is_file():
+        raise SwarmjaxError(f"{str(run)!r} has no talents.json; the run has not finished (resume it with --resume)")
+    chosen = json.loads(talents_path.read_text())
+    talents = np.asarray([[s[name] for name in TALENT_NAMES] for s in chosen["per_seed"]], np.float32)
+    params = CheckpointStore(run / "checkpoints").restore_params()
+    return make_network(config), params, talents, chosen
+
+
+def greedy_action(network, params, obs: Observation) -> jnp.ndarray:
+    """The most likely valid action (the network masks invalid ones to ``-inf``); batch axes carry through."""
+    logits = network.apply(params, obs, jnp.zeros(obs.action_mask.shape[:-1], bool))[0]
+    return jnp.argmax(logits, axis=-1).astype(jnp.int32)
+
+
 def load_policy(run_dir: str | Path, seed: int | None = None) -> tuple[Policy, np.ndarray]:
     """The trained policy of a run for testing (paper §2.C, testing phase).
 
@@ -267,22 +286,13 @@ def load_policy(run_dir: str | Path, seed: int | None = None) -> tuple[Policy, n
         likely valid action (``key`` is unused: the policy is deterministic; any leading batch axes
         of ``obs`` carry through), and the deterministic talents ``f32[3]``.
     """
-    run = Path(run_dir)
-    config = TrainConfig.from_dict(read_meta(run)["train"])
-    talents_path = run / "talents.json"
-    if not talents_path.is_file():
-        raise SwarmjaxError(f"{str(run)!r} has no talents.json; the run has not finished (resume it with --resume)")
-    chosen = json.loads(talents_path.read_text())
+    network, all_params, talents, chosen = load_run(run_dir)
     seed = chosen["seed"] if seed is None else seed
-    all_params = CheckpointStore(run / "checkpoints").restore_params()
     params = jax.tree.map(lambda x: jnp.asarray(x[seed]), all_params)
-    network = make_network(config)
 
     @jax.jit
     def policy_fn(key: jax.Array, obs: Observation) -> jnp.ndarray:
         del key
-        logits = network.apply(params, obs, jnp.zeros(obs.action_mask.shape[:-1], bool))[0]
-        return jnp.argmax(logits, axis=-1).astype(jnp.int32)
+        return greedy_action(network, params, obs)
 
-    talents = np.asarray([chosen["per_seed"][seed][name] for name in TALENT_NAMES], np.float32)
-    return policy_fn, talents
+    return policy_fn, talents[seed]

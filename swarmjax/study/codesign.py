@@ -1,0 +1,223 @@
+"""The co-design case study of the paper (section 5) as one resumable run.
+
+Stages, each in its own folder under ``DIR`` (see :mod:`swarmjax.study.stages`):
+
+1. ``pareto``: the talent Pareto front (NSGA-II on f_M, 6 x 120 x 40) and its model (step b);
+2. ``train_codesign``: talent-infused PPO, talents learned inside the Pareto bounds (step c);
+3. ``train_fixed``: the same PPO without the talent head, flying the Pareto point with a 5 km
+   range (the paper's sequential-design baseline, section 5.D), same budget;
+4. ``finalize``: MDPSO morphologies for the learned and the fixed talents (step d);
+5. ``evaluate``: both policies, every training seed, on the 40-scenario test bank, plus the random
+   and greedy baselines;
+6. ``report``: ``report.json``, ``report.md`` and the figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from swarmjax.env.types import TALENT_NAMES
+from swarmjax.errors import SwarmjaxError
+from swarmjax.io import write_json
+from swarmjax.study.stages import Stage, run_stages
+
+#: Stage times of the paper's study (section 5.E), seconds.
+PAPER_SECONDS = {
+    "pareto": 6.7 * 60 + 3.5,
+    "train_codesign": 160 * 3600.0,
+    "finalize": 110.8,
+    "total": 160.1 * 3600.0,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class StudyConfig:
+    """What a co-design study runs.
+
+    Attributes:
+        preset: training preset (``quick`` or ``paper``), used for both policies.
+        map_path: compiled map, ``None`` for the embedded Helsinki map.
+        seeds: independent training seeds per policy (vmapped); intervals are over these.
+        episodes: test episodes per seed and policy (the paper: 250).
+        pareto_runs, pareto_pop, pareto_gens: NSGA-II protocol (the paper: 6 x 120 x 40).
+        mdpso_pop, mdpso_iters: MDPSO budget (the paper: 150 x 80).
+        fixed_range_m: the fixed design's range (the paper: 5 km).
+        steps: training decisions per seed (``None``: the preset's).
+        seed: base PRNG seed.
+    """
+
+    preset: str = "quick"
+    map_path: str | None = None
+    seeds: int = 3
+    episodes: int = 250
+    pareto_runs: int = 6
+    pareto_pop: int = 120
+    pareto_gens: int = 40
+    mdpso_pop: int = 150
+    mdpso_iters: int = 80
+    fixed_range_m: float = 5000.0
+    steps: int | None = None
+    seed: int = 0
+
+    def train_config(self, mode: str):
+        from swarmjax.train.config import preset
+
+        overrides: dict[str, Any] = {"mode": mode, "fixed_range_m": self.fixed_range_m}
+        if self.steps is not None:
+            overrides["total_steps"] = self.steps
+        return preset(self.preset, **overrides)
+
+
+def _load_model(results: dict[str, Any]):
+    from swarmjax.design.pareto import load_pareto
+
+    return load_pareto(results["pareto"]["model"])
+
+
+def _stage_pareto(cfg: StudyConfig, folder: Path, results: dict) -> dict:
+    from swarmjax.design import pareto
+
+    t0 = time.perf_counter()
+    protocol = pareto.run_protocol(
+        jax.random.PRNGKey(cfg.seed), runs=cfg.pareto_runs, pop=cfg.pareto_pop, gens=cfg.pareto_gens
+    )
+    compute_s = time.perf_counter() - t0
+    facts = pareto.protocol_facts(protocol, seed=cfg.seed, runs=cfg.pareto_runs, pop=cfg.pareto_pop, gens=cfg.pareto_gens)
+    pareto.save_pareto(folder / "pareto.npz", protocol.model, extra=facts)
+    np.savetxt(folder / "front.csv", protocol.talents, delimiter=",", header=",".join(TALENT_NAMES), comments="")
+    lo, hi = (np.asarray(a) for a in pareto.talent_bounds(protocol.model))
+    return {
+        "model": str(folder / "pareto.npz"),
+        "front_points": int(len(protocol.talents)),
+        "front_talents": protocol.talents.tolist(),
+        "bounds": {"low": lo.tolist(), "high": hi.tolist()},
+        "diagnostics": pareto.diagnostics(protocol.model, protocol.talents),
+        "compute_s": compute_s,
+    }
+
+
+def _train(cfg: StudyConfig, mode: str, folder: Path, results: dict) -> dict:
+    from swarmjax.design import pareto
+    from swarmjax.train.run import train_run
+
+    model = _load_model(results)
+    if mode == "codesign":
+        talents: dict[str, Any] = {"decode": functools.partial(pareto.decode, model)}
+    else:
+        fixed, _ = pareto.point_with_range(model, cfg.fixed_range_m, nearest=True)
+        talents = {"fixed_talents": jnp.asarray(fixed, jnp.float32)}
+    resume = (folder / "checkpoints").exists() and any((folder / "checkpoints").iterdir())
+    learned = train_run(
+        folder,
+        cfg.train_config(mode),
+        map_path=cfg.map_path,
+        seeds=cfg.seeds,
+        seed=cfg.seed + (0 if mode == "codesign" else 1000),
+        resume=resume,
+        talents=talents,
+    )
+    return {"run": str(folder), "talents": {k: learned[k] for k in TALENT_NAMES}, "per_seed": learned["per_seed"]}
+
+
+def _stage_finalize(cfg: StudyConfig, folder: Path, results: dict) -> dict:
+    from swarmjax.design.mdpso import finalize
+
+    out = {}
+    for name in ("codesign", "fixed"):
+        target = [results[f"train_{name}"]["talents"][k] for k in TALENT_NAMES]
+        t0 = time.perf_counter()
+        found = finalize(target, key=jax.random.PRNGKey(cfg.seed), pop_size=cfg.mdpso_pop, n_iter=cfg.mdpso_iters)
+        out[name] = {
+            "design": {k: float(v) for k, v in found.design.items()},
+            "target": dict(zip(TALENT_NAMES, map(float, found.target))),
+            "achieved": dict(zip(TALENT_NAMES, map(float, found.talents))),
+            "error": float(found.error),
+            "reached": bool(found.reached),
+            "history": [float(h) for h in found.history],
+            "seconds": time.perf_counter() - t0,
+        }
+        write_json(folder / f"morphology_{name}.json", out[name])
+    return out
+
+
+def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
+    from swarmjax.env import EnvConfig, SwarmEnv
+    from swarmjax.env.baselines import greedy_policy, random_policy
+    from swarmjax.maps import default_map, load_map
+    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.study.evaluate import evaluate
+    from swarmjax.study.trained import evaluate_run
+
+    city, _ = default_map() if cfg.map_path is None else load_map(cfg.map_path)
+    env_config = EnvConfig()
+    bank = scenario_bank(city, env_config, "test")
+    env = SwarmEnv(city, env_config, generator=bank.generator())
+    key = jax.random.PRNGKey(cfg.seed + 7)
+    out = {}
+    for name in ("codesign", "fixed"):
+        out[name] = evaluate_run(results[f"train_{name}"]["run"], env, bank.generator(), episodes=cfg.episodes, key=key)
+        write_json(folder / f"{name}.json", out[name])
+    for name, policy in (("random", random_policy), ("greedy", greedy_policy)):
+        out[name] = evaluate(env, policy, scenarios=bank, episodes=cfg.episodes, seeds=cfg.seeds, key=key)
+        write_json(folder / f"{name}.json", out[name])
+    out["replays"] = _replays(cfg, folder, results, env, city, bank)
+    return out
+
+
+def _replays(cfg: StudyConfig, folder: Path, results: dict, env, city, bank) -> dict:
+    """One mission of each trained policy on the test scenario with the most adversaries."""
+    from swarmjax.env.render import play_episode, replay_png
+    from swarmjax.train.run import load_policy
+
+    hardest = int(np.argmax((np.asarray(bank.scenarios.adv_type) > 0).sum(axis=-1)))
+    scenario = bank.generator().get(hardest)
+    written = {"scenario": hardest, "description": bank.descriptions[hardest]}
+    for name in ("codesign", "fixed"):
+        policy, talents = load_policy(results[f"train_{name}"]["run"])
+        trajectory = play_episode(env, policy, scenario, jax.random.PRNGKey(cfg.seed), params=env.make_params(talents))
+        path = folder.parent / f"fig_replay_{name}.png"
+        outcome = "rescued" if trajectory.success else "failed"
+        replay_png(path, city, trajectory, title=f"{name}: test scenario {hardest} ({outcome}, {trajectory.time_s:.0f} s)")
+        written[name] = path.name
+    return written
+
+
+def _stage_report(cfg: StudyConfig, folder: Path, results: dict) -> dict:
+    from swarmjax.study.report import write_report
+
+    return write_report(folder.parent, cfg, results, paper_seconds=PAPER_SECONDS)
+
+
+def codesign_stages(cfg: StudyConfig) -> list[Stage]:
+    bind = lambda fn: functools.partial(fn, cfg)  # noqa: E731
+    return [
+        Stage("pareto", "talent Pareto front (NSGA-II on the quadcopter model) and Pareto model", bind(_stage_pareto)),
+        Stage("train_codesign", "co-design training (talent-infused PPO)", lambda f, r: _train(cfg, "codesign", f, r)),
+        Stage("train_fixed", f"fixed-design training ({cfg.fixed_range_m / 1000:g} km Pareto point)",
+              lambda f, r: _train(cfg, "fixed", f, r)),
+        Stage("finalize", "morphology finalisation (MDPSO)", bind(_stage_finalize)),
+        Stage("evaluate", "evaluation on the test bank", bind(_stage_evaluate)),
+        Stage("report", "report and figures", bind(_stage_report)),
+    ]
+
+
+def run_codesign(out: str | Path, cfg: StudyConfig, *, log=print) -> dict:
+    """Run (or resume) the study in ``out``; returns ``report.json``'s content."""
+    if cfg.seeds < 1 or cfg.episodes < 1:
+        raise SwarmjaxError(f"need at least one seed and one episode, got {cfg.seeds} and {cfg.episodes}")
+    if cfg.map_path is not None:
+        from swarmjax.maps import load_map
+
+        load_map(cfg.map_path)  # a bad map fails here, before any stage starts
+    cfg.train_config("codesign")  # and so does an impossible training budget
+    run_stages(out, codesign_stages(cfg), dataclasses.asdict(cfg), log=log)
+    return json.loads((Path(out) / "report.json").read_text())

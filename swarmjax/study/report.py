@@ -1,0 +1,269 @@
+"""The co-design study's report: ``report.json`` (SPEC section 7 keys), ``report.md`` and figures."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import platform
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarmjax.env.types import TALENT_NAMES
+from swarmjax.io import atomic_path, write_json, write_text
+
+#: Test metrics drawn in the results figure (paper Fig. 9): key, label.
+TEST_PANELS = (
+    ("reward_mean", "reward"),
+    ("survival_rate", "survival rate"),
+    ("completion_time_s", "completion time [s] (successes)"),
+    ("success_rate", "success rate"),
+)
+POLICY_COLORS = {"codesign": "tab:green", "fixed": "tab:orange", "greedy": "tab:blue", "random": "0.6"}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> str:
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    _plt().close(fig)
+    return path.name
+
+
+def plot_pareto_designs(path: Path, model, front: np.ndarray, designs: dict[str, np.ndarray]) -> str:
+    """The talent front in the search-cruise plane, coloured by range, with the Q05/Q95 bounds of
+    cruise speed and the studied designs marked (paper Fig. 7)."""
+    import jax.numpy as jnp
+
+    from swarmjax.design.pareto import cruise_band, talent_bounds
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 5))
+    sc = ax.scatter(front[:, 0], front[:, 1], c=front[:, 2] / 1000, cmap="viridis", s=14, label="Pareto points")
+    lo, hi = (np.asarray(a) for a in talent_bounds(model))
+    s = np.linspace(lo[0], hi[0], 200)
+    q05, q95 = (np.asarray(a) for a in cruise_band(model, jnp.asarray(s, jnp.float32)))
+    ax.fill_between(s, q05, q95, color="tab:blue", alpha=0.12, label="Q05-Q95 of cruise speed")
+    ax.plot(s, q05, color="tab:blue", lw=1)
+    ax.plot(s, q95, color="tab:blue", lw=1)
+    for name, t in designs.items():
+        ax.scatter([t[0]], [t[1]], marker="*", s=320, c=POLICY_COLORS.get(name, "k"), edgecolors="k", zorder=5,
+                   label=f"{name}: {t[2] / 1000:.2f} km")
+    fig.colorbar(sc, ax=ax, label="flight range [km]")
+    ax.set_xlabel("search speed [0-1]")
+    ax.set_ylabel("cruise speed [m/s]")
+    ax.legend(fontsize=8)
+    ax.set_title("Talent Pareto front and the two designs")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
+    """Bars with 95 % intervals over seeds for each policy and metric (paper Fig. 9)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(TEST_PANELS), figsize=(14, 3.6))
+    names = [n for n in ("codesign", "fixed", "greedy", "random") if n in evaluations]
+    for ax, (key, label) in zip(axes, TEST_PANELS):
+        values = [evaluations[n].get(key) for n in names]
+        heights = [v if v is not None else 0.0 for v in values]
+        errs = []
+        for n, h in zip(names, heights):
+            low, high = evaluations[n]["ci95"].get(key, [None, None])
+            errs.append([h - low if low is not None else 0.0, high - h if high is not None else 0.0])
+        ax.bar(names, heights, yerr=np.asarray(errs).T, capsize=4, color=[POLICY_COLORS[n] for n in names])
+        ax.set_title(label, fontsize=9)
+        ax.tick_params(axis="x", labelsize=8)
+    fig.suptitle("Test bank: 40 handcrafted scenarios (95 % intervals over seeds)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_mdpso(path: Path, finalize: dict[str, dict]) -> str:
+    """Best talent error per MDPSO iteration for each design (paper Fig. 6)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, res in finalize.items():
+        h = np.asarray(res["history"], float)
+        ax.plot(np.arange(1, len(h) + 1), np.where(np.isfinite(h), h, np.nan), label=name, color=POLICY_COLORS.get(name))
+    ax.set_yscale("log")
+    ax.set_xlabel("MDPSO iteration")
+    ax.set_ylabel("best normalised talent error")
+    ax.legend()
+    ax.set_title("Morphology finalisation")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _fmt(v, digits=2) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    return f"{v:.{digits}f}"
+
+
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600:.2f} h" if seconds >= 3600 else (f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.1f} s")
+
+
+def effect_statement(codesign: dict, fixed: dict) -> str:
+    """Plain words on whether co-design beats the fixed design, judged on the seed intervals."""
+    c, f = codesign["success_rate"], fixed["success_rate"]
+    c_lo, _ = codesign["ci95"]["success_rate"]
+    _, f_hi = fixed["ci95"]["success_rate"]
+    diff = 100 * (c - f)
+    if c_lo is not None and f_hi is not None and c_lo > f_hi:
+        verdict = "co-design beats the fixed design, and the 95 % intervals over seeds do not overlap"
+    elif c > f:
+        verdict = "co-design is ahead of the fixed design, but the 95 % intervals over seeds overlap"
+    else:
+        verdict = "co-design does NOT beat the fixed design here"
+    return f"Success rate {100 * c:.1f} % (co-design) vs {100 * f:.1f} % (fixed), {diff:+.1f} points: {verdict}. The paper: 82 % vs 61 % (+21 points)."
+
+
+def write_report(root: Path, cfg, results: dict[str, Any], *, paper_seconds: dict[str, float]) -> dict:
+    """Write ``report.json``, ``report.md`` and the figures into ``root``; returns the summary."""
+    from swarmjax.bench.common import device_info
+    from swarmjax.design.pareto import load_pareto
+    from swarmjax.study.drawing import save_quadcopter_comparison
+
+    root = Path(root)
+    # Stage summaries also carry their "seconds"; keep only the per-policy entries.
+    ev = {k: v for k, v in results["evaluate"].items() if k in POLICY_COLORS}
+    fin = {k: results["finalize"][k] for k in ("codesign", "fixed")}
+    model = load_pareto(results["pareto"]["model"])
+    learned = np.array([results["train_codesign"]["talents"][k] for k in TALENT_NAMES])
+    fixed = np.array([results["train_fixed"]["talents"][k] for k in TALENT_NAMES])
+    figures = {
+        "pareto": plot_pareto_designs(root / "fig_pareto.png", model, np.asarray(results["pareto"]["front_talents"]),
+                                      {"codesign": learned, "fixed": fixed}),
+        "test_results": plot_test_results(root / "fig_test_results.png", ev),
+        "mdpso": plot_mdpso(root / "fig_mdpso.png", fin),
+        "training_codesign": "train_codesign/curves.png",
+        "training_fixed": "train_fixed/curves.png",
+    }
+    save_quadcopter_comparison(root / "fig_quadcopters.png", {"co-design": fin["codesign"]["design"],
+                                                              "fixed design": fin["fixed"]["design"]})
+    figures["quadcopters"] = "fig_quadcopters.png"
+    replays = results["evaluate"].get("replays", {})
+    figures.update({f"replay_{k}": replays[k] for k in ("codesign", "fixed") if k in replays})
+
+    timings = {k: float(results[k]["seconds"]) for k in ("pareto", "train_codesign", "train_fixed", "finalize", "evaluate")}
+    timings["total"] = float(sum(timings.values()))
+    device = device_info()
+    report = {
+        "codesign": ev["codesign"],
+        "fixed": ev["fixed"],
+        "baselines": {"random": ev["random"], "greedy": ev["greedy"]},
+        "talents": dict(zip(TALENT_NAMES, map(float, learned))),
+        "fixed_talents": dict(zip(TALENT_NAMES, map(float, fixed))),
+        "morphology": fin["codesign"]["design"],
+        "fixed_morphology": fin["fixed"]["design"],
+        "finalize_error": {k: fin[k]["error"] for k in fin},
+        "timings_s": timings,
+        "paper_timings_s": paper_seconds,
+        "figures": figures,
+        "config": dataclasses.asdict(cfg),
+        "device": device,
+        "effect": effect_statement(ev["codesign"], ev["fixed"]),
+    }
+    write_json(root / "report.json", report)
+    write_text(root / "report.md", _markdown(report, results))
+    return {"report": str(root / "report.json"), "figures": figures}
+
+
+def _markdown(r: dict, results: dict) -> str:
+    ev = {"codesign": r["codesign"], "fixed": r["fixed"], **r["baselines"]}
+    lines = [
+        "# swarmjax co-design study",
+        "",
+        f"Preset `{r['config']['preset']}`, {r['config']['seeds']} training seeds per policy, "
+        f"{r['config']['episodes']} test episodes per seed, map `{r['config']['map_path'] or 'embedded central Helsinki'}`. "
+        f"Machine: {r['device']['summary']} ({platform.python_version()}).",
+        "",
+        "## Result",
+        "",
+        r["effect"],
+        "",
+        "| policy | success rate | 95 % CI | reward | survival | completion time (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, e in ev.items():
+        # A t-interval over few seeds can leave [0, 1]; a rate cannot.
+        lo, hi = (None if v is None else min(1.0, max(0.0, v)) for v in e["ci95"]["success_rate"])
+        lines.append(
+            f"| {name} | {_fmt(100 * e['success_rate'], 1)} % | [{_fmt(100 * lo if lo is not None else None, 1)}, "
+            f"{_fmt(100 * hi if hi is not None else None, 1)}] % | {_fmt(e['reward_mean'])} | "
+            f"{_fmt(e['survival_rate'])} | {_fmt(e['completion_time_s'], 0)} |"
+        )
+    t, ft = r["talents"], r["fixed_talents"]
+    lines += [
+        "",
+        "![test results](fig_test_results.png)",
+        "",
+        "## Talents and morphology",
+        "",
+        "| | search speed | cruise speed (m/s) | range (km) |",
+        "|---|---|---|---|",
+        f"| co-design (learned) | {t['search_speed']:.3f} | {t['cruise_speed_mps']:.2f} | {t['range_m'] / 1000:.2f} |",
+        f"| fixed design (Pareto point) | {ft['search_speed']:.3f} | {ft['cruise_speed_mps']:.2f} | {ft['range_m'] / 1000:.2f} |",
+        "",
+        "Learned talents per training seed: "
+        + "; ".join(
+            f"seed {i}: {s['search_speed']:.2f} / {s['cruise_speed_mps']:.1f} m/s / {s['range_m'] / 1000:.2f} km"
+            for i, s in enumerate(results["train_codesign"]["per_seed"])
+        ),
+        "",
+        "![Pareto front](fig_pareto.png)",
+        "",
+        "| design variable | co-design | fixed design |",
+        "|---|---|---|",
+    ]
+    for k, v in r["morphology"].items():
+        lines.append(f"| {k} | {v:.4g} | {r['fixed_morphology'][k]:.4g} |")
+    lines += [
+        "",
+        f"MDPSO talent error (normalised): co-design {r['finalize_error']['codesign']:.4f}, "
+        f"fixed {r['finalize_error']['fixed']:.4f}.",
+        "",
+        "![quadcopters](fig_quadcopters.png)",
+        "",
+        "![MDPSO](fig_mdpso.png)",
+        "",
+        "## A hard test mission",
+        "",
+        f"Test scenario {results['evaluate']['replays']['scenario']}: {results['evaluate']['replays']['description']}",
+        "",
+        "![co-design replay](fig_replay_codesign.png) ![fixed replay](fig_replay_fixed.png)",
+        "",
+        "## Training",
+        "",
+        "![co-design training](train_codesign/curves.png)",
+        "",
+        "![fixed-design training](train_fixed/curves.png)",
+        "",
+        "## Cost",
+        "",
+        "| stage | swarmjax (this machine) | paper (workstation + RTX 3080 Ti) |",
+        "|---|---|---|",
+    ]
+    ts, ps = r["timings_s"], r["paper_timings_s"]
+    rows = (
+        ("talent Pareto (NSGA-II + model)", "pareto", "pareto"),
+        ("co-design training", "train_codesign", "train_codesign"),
+        ("fixed-design training", "train_fixed", None),
+        ("MDPSO finalisation", "finalize", "finalize"),
+        ("evaluation", "evaluate", None),
+        ("total", "total", "total"),
+    )
+    for label, ours, theirs in rows:
+        lines.append(f"| {label} | {_hours(ts[ours])} | {_hours(ps[theirs]) if theirs else 'not reported'} |")
+    lines += ["", f"Total speed-up over the paper's {_hours(ps['total'])}: {ps['total'] / ts['total']:.0f}x.", ""]
+    return "\n".join(lines)
