@@ -127,9 +127,10 @@ class TrainConfig:
 #: (the paper ran 10-20 SB3 environments; a jitted rollout wants hundreds).
 PAPER = TrainConfig()
 
-#: A few minutes on a 2-core CPU and clearly better than random: a smaller network and run.
+#: A few minutes on a 2-core CPU: a smaller network and run, sized so that the whole
+#: ``swarmjax codesign --preset quick`` study (two trainings of 3 seeds) fits in about 10 minutes.
 QUICK = TrainConfig(
-    total_steps=262_144,
+    total_steps=98_304,
     num_envs=128,
     num_steps=32,
     update_epochs=4,
