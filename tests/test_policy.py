@@ -147,7 +147,7 @@ def test_talent_head_samples_decode_inside_the_band():
 
 
 def test_building_features_count_goals_and_keep_padding_zero():
-    from swarmjax.policy.features import NUM_EXTRA, building_features
+    from swarmjax.policy.features import NUM_FEATURES, building_features
 
     obs = jax.tree.map(lambda x: x[0], random_obs(jax.random.PRNGKey(7)))
     # Two UAVs heading for suspect 3, one for suspect 0, none for the rest; the acting platoon is a UAV.
@@ -160,11 +160,14 @@ def test_building_features_count_goals_and_keep_padding_zero():
         bld_mask=jnp.array([True, True, True, True, False]),
     )
     f = np.asarray(building_features(obs))
-    assert f.shape == (B, 5 + NUM_EXTRA)
-    np.testing.assert_array_equal(f[:4, 8], [1, 0, 0, 2])  # same type heading there
-    np.testing.assert_array_equal(f[:4, 9], 0)  # no UGV has an order
-    np.testing.assert_allclose(f[:4, 7], np.linalg.norm(np.asarray(obs.buildings[:4, :2] - obs.acting[:2]), axis=-1), rtol=1e-6)
-    np.testing.assert_array_equal(f[:4, 10:], np.asarray(obs.action_mask).reshape(3, B).T[:4])
+    assert f.shape == (B, NUM_FEATURES)
+    rel = np.asarray(obs.buildings[:4, :2] - obs.acting[:2])
+    np.testing.assert_array_equal(f[:4, :3], np.asarray(obs.buildings[:4, 2:5]))  # no absolute position
+    np.testing.assert_allclose(f[:4, 3:5], rel, rtol=1e-6)
+    np.testing.assert_allclose(f[:4, 5], np.linalg.norm(rel, axis=-1), rtol=1e-6)
+    np.testing.assert_array_equal(f[:4, 6], [1, 0, 0, 2])  # same type heading there
+    np.testing.assert_array_equal(f[:4, 7], 0)  # no UGV has an order
+    np.testing.assert_array_equal(f[:4, 8:], np.asarray(obs.action_mask).reshape(3, B).T[:4])
     np.testing.assert_array_equal(f[4], 0)  # a padded slot stays empty
 
 

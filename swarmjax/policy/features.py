@@ -8,7 +8,12 @@ can only decode by learning an equality test on a real number. Deriving the fact
 observation alone, keeps the environment's observation exactly as the paper's Table I while giving
 the decoders inputs they can use at once. Measured effect: ``docs/training.md``.
 
-Per building slot (all computed from :class:`~swarmjax.env.types.Observation` fields):
+The suspect's absolute map position is left out, and only its offset from the acting platoon
+kept: the training bank has 30 scenarios with one depot, and absolute positions let a policy
+learn where those 30 victims sit instead of how to find one.
+
+Per building slot (all computed from :class:`~swarmjax.env.types.Observation` fields), after the
+paper's victim probability, indoor and outdoor progress:
 
 * ``dx, dy, distance``: the suspect's position relative to the acting platoon (map-normalised);
 * ``same, other``: how many live platoons of the acting platoon's type, and of the other type,
@@ -23,8 +28,11 @@ import jax.numpy as jnp
 
 from swarmjax.env.types import Observation
 
-#: Features :func:`building_features` appends to each building node.
-NUM_EXTRA = 8
+#: The paper's building features :func:`building_features` keeps: probability, indoor, outdoor.
+KEPT = slice(2, 5)
+
+#: Features per building node that :func:`building_features` returns.
+NUM_FEATURES = 3 + 8
 
 
 def _heading_to(goal: jnp.ndarray, alive: jnp.ndarray, n_bld: int) -> jnp.ndarray:
@@ -35,7 +43,7 @@ def _heading_to(goal: jnp.ndarray, alive: jnp.ndarray, n_bld: int) -> jnp.ndarra
 
 
 def building_features(obs: Observation) -> jnp.ndarray:
-    """``f32[..., B, 5 + NUM_EXTRA]``: the paper's building features followed by the derived ones.
+    """``f32[..., B, NUM_FEATURES]``: the paper's position-free building features, then the derived ones.
 
     Padded slots stay all-zero, as the encoders expect.
     """
@@ -48,5 +56,5 @@ def building_features(obs: Observation) -> jnp.ndarray:
     same = jnp.where(acting_uav, uav_bound, ugv_bound)
     other = jnp.where(acting_uav, ugv_bound, uav_bound)
     open_by_class = jnp.swapaxes(obs.action_mask.reshape(*obs.action_mask.shape[:-1], 3, n_bld), -1, -2)
-    extra = jnp.concatenate([rel, distance, same[..., None], other[..., None], open_by_class.astype(jnp.float32)], -1)
-    return jnp.where(obs.bld_mask[..., None], jnp.concatenate([obs.buildings, extra], -1), 0.0)
+    features = [obs.buildings[..., KEPT], rel, distance, same[..., None], other[..., None], open_by_class.astype(jnp.float32)]
+    return jnp.where(obs.bld_mask[..., None], jnp.concatenate(features, -1), 0.0)
