@@ -4,7 +4,8 @@ swarmjax's number counts everything one ``update`` does: the ``vmap``-ped rollou
 minibatch epochs, measured after compilation on an already-running batch of environments. The env
 share is the time of the same rollout with random actions and no network, over the time of a
 whole update. Stable-Baselines3 PPO (the paper's library) trains on the Gymnasium adapter, one
-environment in a Python loop, with its default hyper-parameters.
+environment in a Python loop, twice: with the paper's GCAPCN encoders at the preset's sizes and
+swarmjax's epochs and minibatch size (the like-for-like ratio), and with SB3's default MLP.
 """
 
 from __future__ import annotations
@@ -59,7 +60,13 @@ def _env_rate(env, config, state) -> float:
     return config.batch_size / (time.perf_counter() - t0)
 
 
-def _sb3_rate(steps: int) -> tuple[float | None, str]:
+def _sb3_rate(config, steps: int, network: str) -> tuple[float | None, str]:
+    """SB3 PPO steps/s on the Gymnasium adapter.
+
+    ``network="gcapcn"``: the paper's GCAPCN encoders (:mod:`swarmjax.bench.sb3_gcapcn`) at the
+    preset's sizes, with swarmjax's epochs and minibatch size, so that only the implementation
+    differs. ``"mlp"``: SB3's defaults (a 64-64 MLP, 10 epochs of minibatches of 64).
+    """
     try:
         import stable_baselines3  # noqa: F401
         import torch  # noqa: F401
@@ -71,12 +78,25 @@ def _sb3_rate(steps: int) -> tuple[float | None, str]:
         return None, f"the Gymnasium adapter is not available: {err}"
     from stable_baselines3 import PPO
 
-    gym_env = SwarmGymEnv()
-    model = PPO("MultiInputPolicy", gym_env, n_steps=min(steps, 2048), batch_size=64, verbose=0, device="cpu")
+    n_steps = min(steps, 2048)
+    if network == "gcapcn":
+        from swarmjax.bench.sb3_gcapcn import GcapcnExtractor
+
+        sizes = {"width": config.width, "moments": config.moments, "hops": config.hops}
+        kwargs = {
+            "policy_kwargs": {"features_extractor_class": GcapcnExtractor, "features_extractor_kwargs": sizes, "net_arch": []},
+            "n_epochs": config.update_epochs,
+            "batch_size": min(config.minibatch_size, n_steps),
+        }
+        note = f"SB3 PPO, GCAPCN encoders h={config.width}, {config.update_epochs} epochs, one env (the Gymnasium adapter)"
+    else:
+        kwargs = {"batch_size": 64}
+        note = "SB3 PPO, default MultiInputPolicy (64-64 MLP), 10 epochs, one env (the Gymnasium adapter)"
+    model = PPO("MultiInputPolicy", SwarmGymEnv(), n_steps=n_steps, verbose=0, device="cpu", **kwargs)
     model.learn(total_timesteps=64)  # builds everything once
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps, reset_num_timesteps=True)
-    return steps / (time.perf_counter() - t0), "SB3 PPO, MultiInputPolicy, one env (the Gymnasium adapter)"
+    return steps / (time.perf_counter() - t0), note
 
 
 def run(args) -> dict:
@@ -98,17 +118,22 @@ def run(args) -> dict:
             result["paper_3M_steps_s"] = 3_000_000 / rate
             result["batch"] = {"num_envs": config.num_envs, "num_steps": config.num_steps}
     result["swarmjax_steps_per_s"] = result["codesign_steps_per_s"]
-    sb3, note = _sb3_rate(args.sb3_steps)
-    result["sb3_steps_per_s"] = sb3
-    result["sb3_note"] = note
+    config = preset(args.preset)
+    sb3, note = _sb3_rate(config, args.sb3_steps, "gcapcn")
+    result["sb3_steps_per_s"], result["sb3_note"] = sb3, note
     result["speedup"] = None if sb3 is None else result["swarmjax_steps_per_s"] / sb3
+    sb3_mlp, note = _sb3_rate(config, args.sb3_steps, "mlp")
+    result["sb3_mlp_steps_per_s"], result["sb3_mlp_note"] = sb3_mlp, note
+    result["speedup_vs_mlp"] = None if sb3_mlp is None else result["swarmjax_steps_per_s"] / sb3_mlp
     result["device"] = device_info()
     if not args.json:
-        for key in ("codesign_steps_per_s", "fixed_steps_per_s", "env_only_steps_per_s", "sb3_steps_per_s"):
+        rates = ("codesign_steps_per_s", "fixed_steps_per_s", "env_only_steps_per_s", "sb3_steps_per_s", "sb3_mlp_steps_per_s")
+        for key in rates:
             value = result[key]
             print(f"{key:>24}: {'n/a' if value is None else f'{value:,.0f}'}")
         print(f"{'env share of time':>24}: {result['env_fraction']:.0%}")
         print(f"{'paper 3M steps':>24}: {result['paper_3M_steps_s'] / 60:.1f} min (paper: 160 h)")
-        speedup = f"n/a ({note})" if sb3 is None else f"{result['speedup']:.0f}x"
-        print(f"{'speedup vs SB3':>24}: {speedup}")
+        for key, label in (("speedup", "vs SB3 (same network)"), ("speedup_vs_mlp", "vs SB3 (its MLP)")):
+            value = result[key]
+            print(f"{label:>24}: {'n/a (' + note + ')' if value is None else f'{value:.0f}x'}")
     return result
