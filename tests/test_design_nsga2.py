@@ -242,10 +242,12 @@ def test_tournament_permutations_and_winners():
 def test_threefry_is_jax_bit_for_bit():
     from jax.extend.random import threefry_2x32
 
+    from swarmjax._threefry import threefry2x32
+
     key = jax.random.key_data(jax.random.PRNGKey(2024))
     for stream in (0, 17, 2**32 - 1):
         counters = jnp.concatenate([jnp.full(500, stream, jnp.uint32), jnp.arange(500, dtype=jnp.uint32)])
-        ours = jnp.concatenate(jax.jit(nsga2._threefry2x32)(key, counters[:500], counters[500:]))
+        ours = jnp.concatenate(jax.jit(threefry2x32)(key[0], key[1], counters[:500], counters[500:]))
         np.testing.assert_array_equal(np.asarray(ours), np.asarray(threefry_2x32(key, counters)))
 
 

@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from swarmjax._threefry import threefry2x32, unit_float
 from swarmjax.design._rng import uniforms
 from swarmjax.errors import SwarmjaxError
 
@@ -531,25 +532,6 @@ def _evaluate(fn, constraints, x):
     return f, g
 
 
-_ROTATIONS = ((13, 15, 26, 6), (17, 29, 16, 24))
-
-
-def _threefry2x32(key: jnp.ndarray, x0: jnp.ndarray, x1: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """Threefry-2x32, 20 rounds (Salmon et al. 2011): the hash behind ``jax.random``, bit for bit.
-
-    Written out round by round because jax lowers it on CPU as a loop over the rounds (to compile
-    faster), which runs about 10x slower than the unrolled hash XLA fuses into one vectorised kernel.
-    """
-    ks = (key[0], key[1], key[0] ^ key[1] ^ np.uint32(0x1BD11BDA))
-    x0, x1 = x0 + ks[0], x1 + ks[1]
-    for i in range(5):
-        for r in _ROTATIONS[i % 2]:
-            x0 = x0 + x1
-            x1 = x0 ^ ((x1 << np.uint32(r)) | (x1 >> np.uint32(32 - r)))
-        x0, x1 = x0 + ks[(i + 1) % 3], x1 + ks[(i + 2) % 3] + np.uint32(i + 1)
-    return x0, x1
-
-
 def _stream_uniforms(key: jnp.ndarray, stream: jnp.ndarray, shapes) -> list[jnp.ndarray]:
     """Independent ``U[0, 1)`` arrays of ``shapes`` for one stream (run and generation) of ``key: u32[2]``.
 
@@ -560,9 +542,8 @@ def _stream_uniforms(key: jnp.ndarray, stream: jnp.ndarray, shapes) -> list[jnp.
     """
     sizes = [math.prod(s) for s in shapes]
     half = -(-sum(sizes) // 2)  # each counter pair hashes to two words
-    bits = jnp.concatenate(_threefry2x32(key, jnp.full(half, stream, jnp.uint32), jnp.arange(half, dtype=jnp.uint32)))
-    # The top 23 bits as the mantissa of a float in [1, 2), as jax.random.uniform does.
-    flat = jax.lax.bitcast_convert_type((bits >> 9) | np.uint32(0x3F800000), jnp.float32) - 1.0
+    bits = jnp.concatenate(threefry2x32(key[0], key[1], jnp.full(half, stream, jnp.uint32), jnp.arange(half, dtype=jnp.uint32)))
+    flat = unit_float(bits)
     starts = np.cumsum([0] + sizes)
     return [flat[a : a + size].reshape(shape) for a, size, shape in zip(starts, sizes, shapes)]
 

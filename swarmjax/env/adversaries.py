@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from flax import struct
 
+from swarmjax._threefry import threefry2x32, unit_float
 from swarmjax.env.config import EnvConfig
 from swarmjax.env.types import Adversaries, Platoons
 from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NONE, ADV_SMOKE, Scenario
@@ -51,26 +51,10 @@ def segment_point_distance(a: jnp.ndarray, b: jnp.ndarray, p: jnp.ndarray) -> jn
 
 
 # ---------------------------------------------------------------- randomness
-# A tick splits the episode key and, when a hit is possible, draws one uniform per platoon. On the
-# CPU, XLA runs ``jax.random``'s Threefry as a rolled loop of tiny kernels (a fifth of a tick);
-# the helpers below compute the same Threefry-2x32 hash (Salmon et al. 2011, as ``jax.random``
-# does for the default ``threefry2x32`` keys, in both ``jax_threefry_partitionable`` layouts)
-# as unrolled element-wise code, so they return exactly the bits ``jax.random`` returns (the
-# tests check this). Any other key implementation goes through ``jax.random`` itself.
-
-_ROTATIONS = ((13, 15, 26, 6), (17, 29, 16, 24))
-
-
-def _threefry2x32(k1, k2, x1, x2):
-    u32 = lambda v: jnp.asarray(v, jnp.uint32)  # noqa: E731
-    ks = (k1, k2, k1 ^ k2 ^ u32(0x1BD11BDA))
-    x1, x2 = u32(x1) + ks[0], u32(x2) + ks[1]
-    for i in range(5):
-        for r in _ROTATIONS[i % 2]:
-            x1 = x1 + x2
-            x2 = ((x2 << u32(r)) | (x2 >> u32(32 - r))) ^ x1
-        x1, x2 = x1 + ks[(i + 1) % 3], x2 + ks[(i + 2) % 3] + u32(i + 1)
-    return x1, x2
+# A tick splits the episode key and, when a hit is possible, draws one uniform per platoon, with
+# the unrolled Threefry of :mod:`swarmjax._threefry` (a fifth of a tick through ``jax.random``),
+# in both ``jax_threefry_partitionable`` layouts, so the bits equal ``jax.random``'s (the tests
+# check this). Any other key implementation goes through ``jax.random`` itself.
 
 
 def _threefry_key(key) -> tuple[bool, bool]:
@@ -89,9 +73,9 @@ def split_key(key: jax.Array) -> tuple[jax.Array, jax.Array]:
     data = jax.random.key_data(key) if typed else key
     k1, k2 = data[..., 0], data[..., 1]
     if jax.config.jax_threefry_partitionable:
-        first, second = _threefry2x32(k1, k2, 0, 0), _threefry2x32(k1, k2, 0, 1)
+        first, second = threefry2x32(k1, k2, 0, 0), threefry2x32(k1, k2, 0, 1)
     else:  # counts 0..3 hashed as the pairs (0, 2), (1, 3); the keys are (h0[0], h1[0]), (h0[1], h1[1])
-        a, b = _threefry2x32(k1, k2, 0, 2), _threefry2x32(k1, k2, 1, 3)
+        a, b = threefry2x32(k1, k2, 0, 2), threefry2x32(k1, k2, 1, 3)
         first, second = (a[0], b[0]), (a[1], b[1])
     out = [jnp.stack(k, axis=-1) for k in (first, second)]
     if typed:
@@ -108,14 +92,12 @@ def uniform(key: jax.Array, n: int) -> jnp.ndarray:
     k1, k2 = data[..., 0], data[..., 1]
     count = jnp.arange(n, dtype=jnp.uint32)
     if jax.config.jax_threefry_partitionable:
-        bits = jnp.bitwise_xor(*_threefry2x32(k1, k2, jnp.zeros_like(count), count))
+        bits = jnp.bitwise_xor(*threefry2x32(k1, k2, jnp.zeros_like(count), count))
     else:
         half = (n + 1) // 2
         padded = jnp.concatenate([count, jnp.zeros(2 * half - n, jnp.uint32)])
-        bits = jnp.concatenate(_threefry2x32(k1, k2, padded[:half], padded[half:]))[:n]
-    one = np.array(1.0, np.float32).view(np.uint32)
-    floats = jax.lax.bitcast_convert_type((bits >> jnp.uint32(9)) | jnp.uint32(one), jnp.float32) - jnp.float32(1.0)
-    return jnp.maximum(jnp.float32(0.0), floats * jnp.float32(1.0) + jnp.float32(0.0))
+        bits = jnp.concatenate(threefry2x32(k1, k2, padded[:half], padded[half:]))[:n]
+    return unit_float(bits)
 
 
 def initial_adversaries(scenario: Scenario) -> Adversaries:
