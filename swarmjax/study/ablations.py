@@ -150,9 +150,9 @@ def _stage_transfer(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
 
 def plot_ablations(path: Path, rows: dict[str, dict]) -> str:
     """Bar chart of test success rate per variant / transfer test with the 95 % intervals."""
-    from swarmjax.study.report import _plt, _save
+    from swarmjax.study.report import pyplot, save_figure
 
-    plt = _plt()
+    plt = pyplot()
     names = list(rows)
     rates = np.array([rows[n]["success_rate"] for n in names])
     ci = [rows[n]["ci95"]["success_rate"] for n in names]
@@ -164,7 +164,7 @@ def plot_ablations(path: Path, rows: dict[str, dict]) -> str:
     ax.set_ylim(0, 1)
     ax.set_ylabel("test success rate")
     ax.set_title("ablations (test bank) and transfer of the co-design policy")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _stage_report(cfg: AblationConfig) -> Callable[[Path, dict], dict]:

@@ -42,7 +42,7 @@ from swarmjax.env.types import TALENT_NAMES, EnvParams
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path, write_json, write_text
 from swarmjax.study.evaluate import rollout, summarize
-from swarmjax.study.report import _fmt
+from swarmjax.study.report import fmt, pyplot, save_figure
 from swarmjax.study.stages import Stage, run_stages
 from swarmjax.train.config import TrainConfig, preset
 from swarmjax.train.ppo import Trainer, TrainState, make_trainer
@@ -822,21 +822,9 @@ def write_report(root: Path, cfg: NestedConfig, results: dict[str, Any], *, wall
     return report
 
 
-def _plt():
-    from swarmjax.study.report import _plt as plt
-
-    return plt()
-
-
-def _save(fig, path: Path) -> str:
-    from swarmjax.study.report import _save as save
-
-    return save(fig, path)
-
-
 def plot_fitness(path: Path, history: list[dict]) -> str:
     """Training-bank success rate and reward of every trained design per generation, best line on top."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     for ax, key, label in ((axes[0], "success_rate", "success rate"), (axes[1], "reward_mean", "reward")):
         best = []
@@ -852,7 +840,7 @@ def plot_fitness(path: Path, history: list[dict]) -> str:
         ax.legend(fontsize=8)
     fig.suptitle("Nested search: fitness of every trained design")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_designs(path: Path, history: list[dict], best: dict) -> str:
@@ -860,7 +848,7 @@ def plot_designs(path: Path, history: list[dict], best: dict) -> str:
     success, over the talent Pareto's Q05-Q95 cruise band; infeasible designs as crosses."""
     from swarmjax.design.pareto import cruise_band, default_pareto, talent_bounds
 
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 5))
     model = default_pareto()
     lo, hi = (np.asarray(a) for a in talent_bounds(model))
@@ -882,12 +870,12 @@ def plot_designs(path: Path, history: list[dict], best: dict) -> str:
     ax.legend(fontsize=8)
     ax.set_title("Designs the nested search trained")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_throughput(path: Path, rows: list[dict]) -> str:
     """Decisions per second (all lanes) and designs trained per hour against the designs in one ``vmap``."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     p = [r["population"] for r in rows]
     for ax, key, label, color in (
@@ -902,13 +890,13 @@ def plot_throughput(path: Path, rows: list[dict]) -> str:
         ax.set_ylim(bottom=0)
     fig.suptitle("Population training throughput")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_compare(path: Path, nested: dict, comparison: dict) -> str:
     """Test success rate with 95 % intervals: nested vs co-design (and fixed) at each budget, with the
     random and greedy baselines as lines."""
-    plt = _plt()
+    plt = pyplot()
     entries = [("nested", nested, "tab:red")]
     for name, c in comparison.items():
         entries.append((f"co-design\n({name})", c["codesign"], "tab:green"))
@@ -926,7 +914,7 @@ def plot_compare(path: Path, nested: dict, comparison: dict) -> str:
     ax.set_ylabel("test success rate")
     ax.set_title("Test bank, 95 % intervals over training seeds")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _duration(seconds: float) -> str:
@@ -954,23 +942,23 @@ def _markdown(r: dict, history: list[dict]) -> str:
         "",
         "| policy | success rate | 95 % CI | reward | survival | completion time (s) | training decisions |",
         "|---|---|---|---|---|---|---|",
-        f"| nested best design | {_fmt(100 * n['success_rate'], 1)} % | {_ci_pct(n)} | {_fmt(n['reward_mean'])} | "
-        f"{_fmt(n['survival_rate'])} | {_fmt(n['completion_time_s'], 0)} | "
+        f"| nested best design | {fmt(100 * n['success_rate'], 1)} % | {_ci_pct(n)} | {fmt(n['reward_mean'])} | "
+        f"{fmt(n['survival_rate'])} | {fmt(n['completion_time_s'], 0)} | "
         f"{r['compute']['env_steps_search']:,} (search) + {r['compute']['env_steps_final']:,} (re-training) |",
     ]
     for name, cmp in (r["comparison"] or {}).items():
         for label, key in (("co-design", "codesign"), ("fixed design", "fixed")):
             e = cmp[key]
             lines.append(
-                f"| {label} ({name} budget) | {_fmt(100 * e['success_rate'], 1)} % | {_ci_pct(e)} | "
-                f"{_fmt(e['reward_mean'])} | {_fmt(e['survival_rate'])} | {_fmt(e['completion_time_s'], 0)} | "
+                f"| {label} ({name} budget) | {fmt(100 * e['success_rate'], 1)} % | {_ci_pct(e)} | "
+                f"{fmt(e['reward_mean'])} | {fmt(e['survival_rate'])} | {fmt(e['completion_time_s'], 0)} | "
                 f"{cmp['env_steps_codesign']:,} |"
             )
     if r["comparison"]:
         for name, e in next(iter(r["comparison"].values()))["baselines"].items():
             lines.append(
-                f"| {name} policy | {_fmt(100 * e['success_rate'], 1)} % | {_ci_pct(e)} | {_fmt(e['reward_mean'])} | "
-                f"{_fmt(e['survival_rate'])} | {_fmt(e['completion_time_s'], 0)} | - |"
+                f"| {name} policy | {fmt(100 * e['success_rate'], 1)} % | {_ci_pct(e)} | {fmt(e['reward_mean'])} | "
+                f"{fmt(e['survival_rate'])} | {fmt(e['completion_time_s'], 0)} | - |"
             )
         lines += ["", "![comparison](fig_compare.png)"]
     d, t = r["design"], r["talents"]
@@ -978,8 +966,8 @@ def _markdown(r: dict, history: list[dict]) -> str:
         "",
         f"The nested intervals are over {n['seeds']} fresh training seeds of the best design (not the search's own "
         "lane, whose score is inflated by being the maximum of many noisy ones): training-bank success of the "
-        f"re-trained seeds {_fmt(float(np.mean(r['final_train_bank']['success_rate'])))} vs "
-        f"{_fmt(d['fitness']['success_rate'])} when the search picked it.",
+        f"re-trained seeds {fmt(float(np.mean(r['final_train_bank']['success_rate'])))} vs "
+        f"{fmt(d['fitness']['success_rate'])} when the search picked it.",
         "",
         "## Best design",
         "",
@@ -1002,8 +990,8 @@ def _markdown(r: dict, history: list[dict]) -> str:
         w = [v for v in h["reward_mean"] if v is not None]
         sec = h["seconds"]
         lines.append(
-            f"| {h['generation']} | {sum(h['feasible'])}/{len(h['feasible'])} | {_fmt(max(s, default=None))} | "
-            f"{_fmt(float(np.mean(s)) if s else None)} | {_fmt(max(w, default=None))} | "
+            f"| {h['generation']} | {sum(h['feasible'])}/{len(h['feasible'])} | {fmt(max(s, default=None))} | "
+            f"{fmt(float(np.mean(s)) if s else None)} | {fmt(max(w, default=None))} | "
             f"{_duration(sec['init'] + sec['train'] + sec['score'])} (+{_duration(sec['compile'])} compiling) |"
         )
     comp = r["compute"]

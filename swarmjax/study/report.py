@@ -23,7 +23,8 @@ TEST_PANELS = (
 POLICY_COLORS = {"codesign": "tab:green", "fixed": "tab:orange", "greedy": "tab:blue", "random": "0.6"}
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot`` on the file-only Agg backend (reports never open windows)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -32,10 +33,11 @@ def _plt():
     return plt
 
 
-def _save(fig, path: Path) -> str:
+def save_figure(fig, path: Path) -> str:
+    """Write ``fig`` to ``path`` atomically, close it, return the file name (for report links)."""
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=120, format="png")
-    _plt().close(fig)
+    pyplot().close(fig)
     return path.name
 
 
@@ -46,7 +48,7 @@ def plot_pareto_designs(path: Path, model, front: np.ndarray, designs: dict[str,
 
     from swarmjax.design.pareto import cruise_band, talent_bounds
 
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 5))
     sc = ax.scatter(front[:, 0], front[:, 1], c=front[:, 2] / 1000, cmap="viridis", s=14, label="Pareto points")
     lo, hi = (np.asarray(a) for a in talent_bounds(model))
@@ -64,12 +66,12 @@ def plot_pareto_designs(path: Path, model, front: np.ndarray, designs: dict[str,
     ax.legend(fontsize=8)
     ax.set_title("Talent Pareto front and the two designs")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
     """Bars with 95 % intervals over seeds for each policy and metric (paper Fig. 9)."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(TEST_PANELS), figsize=(14, 3.6))
     names = [n for n in ("codesign", "fixed", "greedy", "random") if n in evaluations]
     for ax, (key, label) in zip(axes, TEST_PANELS):
@@ -84,12 +86,12 @@ def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
         ax.tick_params(axis="x", labelsize=8)
     fig.suptitle("Test bank: 40 handcrafted scenarios (95 % intervals over seeds)")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_mdpso(path: Path, finalize: dict[str, dict]) -> str:
     """Best talent error per MDPSO iteration for each design (paper Fig. 6)."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, res in finalize.items():
         h = np.asarray(res["history"], float)
@@ -100,10 +102,11 @@ def plot_mdpso(path: Path, finalize: dict[str, dict]) -> str:
     ax.legend()
     ax.set_title("Morphology finalisation")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def _fmt(v, digits=2) -> str:
+def fmt(v, digits=2) -> str:
+    """A number for a report table: ``n/a`` for a missing or non-finite value."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "n/a"
     return f"{v:.{digits}f}"
@@ -199,9 +202,9 @@ def _markdown(r: dict, results: dict) -> str:
         # A t-interval over few seeds can leave [0, 1]; a rate cannot.
         lo, hi = (None if v is None else min(1.0, max(0.0, v)) for v in e["ci95"]["success_rate"])
         lines.append(
-            f"| {name} | {_fmt(100 * e['success_rate'], 1)} % | [{_fmt(100 * lo if lo is not None else None, 1)}, "
-            f"{_fmt(100 * hi if hi is not None else None, 1)}] % | {_fmt(e['reward_mean'])} | "
-            f"{_fmt(e['survival_rate'])} | {_fmt(e['completion_time_s'], 0)} |"
+            f"| {name} | {fmt(100 * e['success_rate'], 1)} % | [{fmt(100 * lo if lo is not None else None, 1)}, "
+            f"{fmt(100 * hi if hi is not None else None, 1)}] % | {fmt(e['reward_mean'])} | "
+            f"{fmt(e['survival_rate'])} | {fmt(e['completion_time_s'], 0)} |"
         )
     t, ft = r["talents"], r["fixed_talents"]
     lines += [
