@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax.bench.common import device_info, timed
+from swarmjax.bench.common import device_info, timed, use_devices
 from swarmjax.errors import SwarmjaxError
 
 DEFAULT_BATCHES = (1, 4, 16, 64, 256, 1024, 4096, 16384)
@@ -52,22 +52,6 @@ def _ints(text: str, flag: str) -> list[int]:
 def _state_bytes(state) -> int:
     return int(sum(np.dtype(x.dtype).itemsize * int(np.prod(x.shape)) for x in jax.tree.leaves(state)
                    if not jnp.issubdtype(x.dtype, jax.dtypes.prng_key)))
-
-
-def _use_devices(n: int) -> list:
-    """``n`` devices of the default backend; on a CPU, ask for ``n`` host devices if JAX has not started yet."""
-    if n > 1:
-        try:
-            jax.config.update("jax_num_cpu_devices", n)
-        except Exception:  # the backend is already up (or an older JAX): take what is there
-            pass
-    devices = jax.devices()
-    if len(devices) < n:
-        raise SwarmjaxError(
-            f"--devices {n}: JAX sees {len(devices)} device(s); on a CPU start with "
-            f"XLA_FLAGS=--xla_force_host_platform_device_count={n}"
-        )
-    return devices[:n]
 
 
 def _shard(fn, devices):
@@ -159,7 +143,7 @@ def run(args) -> dict:
     sizes = _ints(args.map_sizes, "--map-sizes")
     if args.steps < 1 or args.repeat < 1 or args.sequential_steps < 1 or args.devices < 1:
         raise SwarmjaxError("--steps, --repeat, --sequential-steps and --devices must be at least 1")
-    devices = _use_devices(args.devices)  # before anything starts JAX
+    devices = use_devices(args.devices)  # before anything starts JAX
     city, info = default_map()
     config = EnvConfig() if args.dt is None else EnvConfig(dt=args.dt)
     rows = []

@@ -15,19 +15,23 @@ from typing import Any
 
 import jax
 
-from swarmjax.bench.common import block, device_info
+from swarmjax.bench.common import block, device_info, use_devices
+from swarmjax.errors import SwarmjaxError
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("--preset", choices=("quick", "paper"), default="paper", help="network and batch sizes")
     parser.add_argument("--updates", type=int, default=3, help="PPO updates timed per mode")
     parser.add_argument("--sb3-steps", type=int, default=2048, help="SB3 PPO timesteps timed (one rollout + update)")
+    parser.add_argument(
+        "--devices", type=int, default=1, help="also time training with the env batch split over this many devices (CPU: one per core)"
+    )
 
 
-def _swarmjax_rate(config, env, talents, updates: int) -> tuple[float, Any]:
+def _swarmjax_rate(config, env, talents, updates: int, devices: int = 1) -> tuple[float, Any]:
     from swarmjax.train.run import Compiled
 
-    compiled = Compiled(config, env, seeds=1, devices=1, chunk=updates, talents=talents)
+    compiled = Compiled(config, env, seeds=1, devices=devices, chunk=updates, talents=talents)
     state = block(compiled.init(compiled.keys(0)))
     state, _ = block(compiled.chunk(state))  # compiles, and gets the environments going
     t0 = time.perf_counter()
@@ -103,6 +107,9 @@ def run(args) -> dict:
     from swarmjax.train.config import preset
     from swarmjax.train.run import build_env, talent_space
 
+    if args.devices < 1 or args.updates < 1 or args.sb3_steps < 1:
+        raise SwarmjaxError("--devices, --updates and --sb3-steps must be at least 1")
+    use_devices(args.devices)  # before anything starts JAX
     env = build_env(None)
     result: dict[str, Any] = {"preset": args.preset}
     for mode in ("codesign", "fixed"):
@@ -115,9 +122,14 @@ def run(args) -> dict:
             result["env_only_steps_per_s"] = env_rate
             result["env_fraction"] = rate / env_rate
             result["network_fraction"] = 1.0 - rate / env_rate
-            result["paper_3M_steps_s"] = 3_000_000 / rate
             result["batch"] = {"num_envs": config.num_envs, "num_steps": config.num_steps}
     result["swarmjax_steps_per_s"] = result["codesign_steps_per_s"]
+    if args.devices > 1:
+        config = preset(args.preset).replace(total_steps=preset(args.preset).batch_size * args.updates)
+        rate, _ = _swarmjax_rate(config, env, talent_space(config), args.updates, args.devices)
+        result[f"codesign_{args.devices}_devices_steps_per_s"] = rate
+        result["swarmjax_steps_per_s"] = max(rate, result["codesign_steps_per_s"])
+    result["paper_3M_steps_s"] = 3_000_000 / result["swarmjax_steps_per_s"]
     config = preset(args.preset)
     sb3, note = _sb3_rate(config, args.sb3_steps, "gcapcn")
     result["sb3_steps_per_s"], result["sb3_note"] = sb3, note
@@ -127,13 +139,13 @@ def run(args) -> dict:
     result["speedup_vs_mlp"] = None if sb3_mlp is None else result["swarmjax_steps_per_s"] / sb3_mlp
     result["device"] = device_info()
     if not args.json:
-        rates = ("codesign_steps_per_s", "fixed_steps_per_s", "env_only_steps_per_s", "sb3_steps_per_s", "sb3_mlp_steps_per_s")
+        rates = [k for k in result if k.endswith("steps_per_s") and k != "swarmjax_steps_per_s"]
         for key in rates:
             value = result[key]
-            print(f"{key:>24}: {'n/a' if value is None else f'{value:,.0f}'}")
-        print(f"{'env share of time':>24}: {result['env_fraction']:.0%}")
-        print(f"{'paper 3M steps':>24}: {result['paper_3M_steps_s'] / 60:.1f} min (paper: 160 h)")
+            print(f"{key:>32}: {'n/a' if value is None else f'{value:,.0f}'}")
+        print(f"{'env share of time':>32}: {result['env_fraction']:.0%}")
+        print(f"{'paper 3M steps':>32}: {result['paper_3M_steps_s'] / 60:.1f} min (paper: 160 h)")
         for key, label in (("speedup", "vs SB3 (same network)"), ("speedup_vs_mlp", "vs SB3 (its MLP)")):
             value = result[key]
-            print(f"{label:>24}: {'n/a (' + note + ')' if value is None else f'{value:.0f}x'}")
+            print(f"{label:>32}: {'n/a (' + note + ')' if value is None else f'{value:.0f}x'}")
     return result
