@@ -209,3 +209,29 @@ def test_two_device_training(tmp_path):
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["rows"] == 2 * 30
     assert out["last"] > out["first"] + 0.05  # measured: 0.52 -> 0.61
+
+
+def test_two_device_training_with_the_real_simulator(tmp_path):
+    # The simulator's batched tick loop mixes per-device keys with constants made inside the mapped
+    # function; shard_map's replication check rejected that once, which the toy env cannot show.
+    script = textwrap.dedent(
+        f"""
+        import sys, json
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        import jax, numpy as np
+        from test_ppo import TINY
+        from swarmjax.train.run import train_run
+        assert len(jax.devices()) == 2
+        learned = train_run({str(tmp_path / "run")!r}, TINY.replace(total_steps=32 * 8 * 2), devices=2, progress=False)
+        rows = [json.loads(l) for l in open({str(tmp_path / "run" / "metrics.jsonl")!r})]
+        print(json.dumps({{"rows": len(rows), "range_m": learned["range_m"], "episodes": sum(r["episodes"] for r in rows)}}))
+        """
+    )
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
+    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    import json
+
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["rows"] == 2 and out["episodes"] > 0
+    assert 1_000.0 < out["range_m"] < 60_000.0  # a decoded Pareto talent, finite
