@@ -125,7 +125,8 @@ def run(args) -> dict:
             result["batch"] = {"num_envs": config.num_envs, "num_steps": config.num_steps}
     result["swarmjax_steps_per_s"] = result["codesign_steps_per_s"]
     if args.devices > 1:
-        config = preset(args.preset).replace(total_steps=preset(args.preset).batch_size * args.updates)
+        config = preset(args.preset)
+        config = config.replace(total_steps=config.batch_size * args.updates)
         rate, _ = _swarmjax_rate(config, env, talent_space(config), args.updates, args.devices)
         result[f"codesign_{args.devices}_devices_steps_per_s"] = rate
         result["swarmjax_steps_per_s"] = max(rate, result["codesign_steps_per_s"])
