@@ -146,7 +146,8 @@ def run(args) -> dict:
             print(f"{key:>32}: {'n/a' if value is None else f'{value:,.0f}'}")
         print(f"{'env share of time':>32}: {result['env_fraction']:.0%}")
         print(f"{'paper 3M steps':>32}: {result['paper_3M_steps_s'] / 60:.1f} min (paper: 160 h)")
-        for key, label in (("speedup", "vs SB3 (same network)"), ("speedup_vs_mlp", "vs SB3 (its MLP)")):
+        labels = (("speedup", "sb3_note", "vs SB3 (same network)"), ("speedup_vs_mlp", "sb3_mlp_note", "vs SB3 (its MLP)"))
+        for key, note_key, label in labels:
             value = result[key]
-            print(f"{label:>32}: {'n/a (' + note + ')' if value is None else f'{value:.0f}x'}")
+            print(f"{label:>32}: {'n/a (' + result[note_key] + ')' if value is None else f'{value:.0f}x'}")
     return result
