@@ -17,6 +17,7 @@ from swarmjax.design import pareto
 from swarmjax.env.types import TALENT_NAMES, EnvParams
 from swarmjax.train import config as train_config
 from swarmjax.train import progress
+from swarmjax.devices import auto_devices
 from swarmjax.train.checkpoint import CheckpointStore
 from swarmjax.train.run import build_env, load_policy
 
@@ -99,5 +100,15 @@ def test_bad_input_is_one_error_line(runs, tmp_path, capsys):
     assert main(["train", "--mode", "codesign", "--out", str(whole), "--no-progress"]) == 2  # exists, no --resume
     assert main(["train", "--mode", "fixed", "--out", str(whole), "--resume", "--no-progress"]) == 2  # other settings
     assert main(["train", "--mode", "codesign", "--steps", "10", "--out", str(tmp_path / "r")]) == 2  # < one update
+    for devices in ("two", "0"):
+        assert main(["train", "--mode", "codesign", "--devices", devices, "--out", str(tmp_path / "d")]) == 2
+    assert main(["codesign", "--devices", "-1", "--out", str(tmp_path / "s")]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
-    assert len(errors) == 3 and all(line.startswith("error: ") for line in errors)
+    assert len(errors) == 6 and all(line.startswith("error: ") for line in errors)
+    assert not (tmp_path / "d").exists() and not (tmp_path / "s").exists()
+
+
+def test_auto_devices_divide_the_environment_batch():
+    for num_envs in (1, 7, 128):
+        n = auto_devices(num_envs)
+        assert 1 <= n <= len(jax.devices()) and num_envs % n == 0

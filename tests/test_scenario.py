@@ -20,7 +20,7 @@ from swarmjax.scenario.banks import (
     shipped_bank_path,
     validate_arrays,
 )
-from swarmjax.scenario.generator import ScenarioRanges, ScenarioSampler
+from swarmjax.scenario.generator import BankGenerator, ScenarioRanges, ScenarioSampler
 from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NONE
 
 
@@ -60,6 +60,26 @@ def test_banks_have_their_sizes_and_are_deterministic(city, banks):
 def _mission_keys(bank):
     a = _spec_arrays(bank.scenarios)
     return {(tuple(a["bld"][i]), int(a["goal"][i]), tuple(a["adv_type"][i])) for i in range(len(bank))}
+
+
+def test_shuffled_goals_draw_every_suspect_and_change_nothing_else(banks):
+    """A shuffling generator keeps the drawn scenario as stored except its victim, which is
+    uniform over the scenario's active suspects; ``get`` and a plain generator never shuffle."""
+    bank = banks["train"]
+    plain, shuffled = BankGenerator(bank.scenarios), BankGenerator(bank.scenarios, shuffle_goals=True)
+    keys = jax.random.split(jax.random.PRNGKey(0), 4000)
+    index = np.asarray(jax.vmap(lambda k: jax.random.randint(jax.random.split(k)[0], (), 0, len(bank)))(keys))
+    drawn = jax.vmap(shuffled)(keys)
+    stored = jax.vmap(shuffled.get)(index)
+    for field in ("bld", "bld_mask", "adv_type", "patrol", "robots", "t_max", "route_dist"):
+        np.testing.assert_array_equal(getattr(drawn, field), getattr(stored, field))
+    goal, active = np.asarray(drawn.goal), np.asarray(stored.bld_mask).sum(-1)
+    assert ((goal >= 0) & (goal < active)).all()
+    # Uniform over the suspects: the goal's rank within its scenario's suspects is ~U[0, 1).
+    assert abs(float(np.mean((goal + 0.5) / active)) - 0.5) < 0.02
+    assert (goal != np.asarray(stored.goal)).mean() > 0.5
+    np.testing.assert_array_equal(jax.vmap(plain)(keys).goal, np.asarray(bank.scenarios.goal)[
+        np.asarray(jax.vmap(lambda k: jax.random.randint(k, (), 0, len(bank)))(keys))])
 
 
 def test_sampled_train_and_test_banks_are_disjoint(banks):

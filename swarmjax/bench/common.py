@@ -9,7 +9,6 @@ from typing import Any, Callable
 
 import jax
 
-from swarmjax.errors import SwarmjaxError
 
 
 def cpu_model() -> str:
@@ -50,19 +49,3 @@ def timed(fn: Callable[[], Any], repeat: int = 3) -> tuple[float, Any]:
         out = block(fn())
         best = min(best, time.perf_counter() - t0)
     return best, out
-
-
-def use_devices(n: int) -> list:
-    """``n`` devices of the default backend; on a CPU, ask for ``n`` host devices if JAX has not started yet."""
-    if n > 1:
-        try:
-            jax.config.update("jax_num_cpu_devices", n)
-        except Exception:  # the backend is already up (or an older JAX): take what is there
-            pass
-    devices = jax.devices()
-    if len(devices) < n:
-        raise SwarmjaxError(
-            f"--devices {n}: JAX sees {len(devices)} device(s); on a CPU start with "
-            f"XLA_FLAGS=--xla_force_host_platform_device_count={n}"
-        )
-    return devices[:n]

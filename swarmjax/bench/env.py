@@ -17,7 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax.bench.common import device_info, timed, use_devices
+from swarmjax.bench.common import device_info, timed
+from swarmjax.devices import use_devices
 from swarmjax.errors import SwarmjaxError
 
 DEFAULT_BATCHES = (1, 4, 16, 64, 256, 1024, 4096, 16384)

@@ -15,7 +15,8 @@ from typing import Any
 
 import jax
 
-from swarmjax.bench.common import block, device_info, use_devices
+from swarmjax.bench.common import block, device_info
+from swarmjax.devices import use_devices
 from swarmjax.errors import SwarmjaxError
 
 

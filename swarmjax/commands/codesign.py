@@ -13,16 +13,23 @@ def register(sub) -> None:
     p.add_argument("--episodes", type=int, default=250, help="test episodes per seed and policy (default 250)")
     p.add_argument("--steps", type=int, help="training decisions per seed (default: the preset's)")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
+    p.add_argument(
+        "--devices", default="auto", metavar="N|auto",
+        help="devices to split each training's environments over (default auto: every accelerator, "
+        "or one host device per CPU core)",
+    )
     p.add_argument("--out", required=True, help="study folder; re-running with it reuses finished stages")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    from swarmjax.devices import parse_devices
     from swarmjax.study.codesign import StudyConfig, run_codesign
+    from swarmjax.train.config import preset
 
     cfg = StudyConfig(
         preset=args.preset, map_path=args.map_path, seeds=args.seeds, episodes=args.episodes,
-        steps=args.steps, seed=args.seed,
+        steps=args.steps, seed=args.seed, devices=parse_devices(args.devices, preset(args.preset).num_envs),
     )
     report = run_codesign(args.out, cfg)
     print(report["effect"])

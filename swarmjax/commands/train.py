@@ -1,7 +1,7 @@
 """``swarmjax train``: talent-infused PPO (or the fixed-design baseline) on a map, with checkpoints.
 
     swarmjax train --mode codesign|fixed [--map MAP.npz] [--preset quick|paper] [--steps N]
-                   [--seeds K] [--devices N] --out RUN [--resume]
+                   [--seeds K] [--devices N|auto] --out RUN [--resume]
 """
 
 from __future__ import annotations
@@ -21,7 +21,10 @@ def register(sub) -> None:
     p.add_argument("--steps", type=int, metavar="N", help="environment decisions per seed (default: the preset's)")
     p.add_argument("--seeds", type=int, default=1, metavar="K", help="independent seeds trained together (vmap)")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
-    p.add_argument("--devices", type=int, default=1, metavar="N", help="shard the environment batch over N devices")
+    p.add_argument(
+        "--devices", default="1", metavar="N|auto",
+        help="shard the environment batch over N devices (auto: every accelerator, or one host device per CPU core)",
+    )
     p.add_argument("--out", required=True, metavar="RUN", help="run directory")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
     p.add_argument(
@@ -32,22 +35,24 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from swarmjax.devices import parse_devices
     from swarmjax.errors import SwarmjaxError
     from swarmjax.train.config import preset
     from swarmjax.train.run import train_run
 
-    if args.seeds < 1 or args.devices < 1:
-        raise SwarmjaxError("--seeds and --devices must be at least 1")
+    if args.seeds < 1:
+        raise SwarmjaxError("--seeds must be at least 1")
     overrides = {"mode": args.mode}
     if args.steps is not None:
         overrides["total_steps"] = args.steps
     config = preset(args.preset, **overrides)
+    devices = parse_devices(args.devices, config.num_envs)
     talents = train_run(
         args.out,
         config,
         map_path=args.map,
         seeds=args.seeds,
-        devices=args.devices,
+        devices=devices,
         seed=args.seed,
         resume=args.resume,
         checkpoint_every_s=args.checkpoint_every,

@@ -259,17 +259,28 @@ class BankGenerator:
 
     Attributes:
         bank: a :class:`Scenario` whose arrays have a leading axis ``S`` (routes attached).
+        shuffle_goals: ``generator(key)`` also draws the victim's building afresh, uniformly among
+            the scenario's suspects (``get`` never does). The observation's prior is uniform over
+            the suspects (paper §3); with the victim fixed per scenario, a policy trained on a small
+            bank learns where each scenario's victim sits instead of how to search
+            (``docs/training.md``, "Victims drawn afresh").
     """
 
     bank: Scenario
+    shuffle_goals: bool = struct.field(pytree_node=False, default=False)
 
     @property
     def num_scenarios(self) -> int:
         return int(self.bank.goal.shape[0])
 
     def get(self, index) -> Scenario:
-        """Scenario ``index`` (an ``int`` or traced ``i32[]``)."""
+        """Scenario ``index`` (an ``int`` or traced ``i32[]``), as stored."""
         return jax.tree.map(lambda x: x[index], self.bank)
 
     def __call__(self, key: jax.Array) -> Scenario:
-        return self.get(jax.random.randint(key, (), 0, self.num_scenarios))
+        if not self.shuffle_goals:
+            return self.get(jax.random.randint(key, (), 0, self.num_scenarios))
+        k_pick, k_goal = jax.random.split(key)
+        scenario = self.get(jax.random.randint(k_pick, (), 0, self.num_scenarios))
+        goal = jax.random.randint(k_goal, (), 0, jnp.sum(scenario.bld_mask))
+        return scenario.replace(goal=goal.astype(jnp.int32))

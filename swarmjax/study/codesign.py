@@ -53,6 +53,7 @@ class StudyConfig:
         fixed_range_m: the fixed design's range (the paper: 5 km).
         steps: training decisions per seed (``None``: the preset's).
         seed: base PRNG seed.
+        devices: devices each training splits its environment batch over.
     """
 
     preset: str = "quick"
@@ -67,6 +68,7 @@ class StudyConfig:
     fixed_range_m: float = 5000.0
     steps: int | None = None
     seed: int = 0
+    devices: int = 1
 
     def train_config(self, mode: str):
         from swarmjax.train.config import preset
@@ -121,6 +123,7 @@ def _train(cfg: StudyConfig, mode: str, folder: Path, results: dict) -> dict:
         cfg.train_config(mode),
         map_path=cfg.map_path,
         seeds=cfg.seeds,
+        devices=cfg.devices,
         seed=cfg.seed + (0 if mode == "codesign" else 1000),
         resume=resume,
         talents=talents,

@@ -144,7 +144,7 @@ PAPER = TrainConfig()
 #: A few minutes on a 2-core CPU: a smaller network and run, sized so that the whole
 #: ``swarmjax codesign --preset quick`` study (two trainings of 3 seeds) fits in about 10 minutes.
 QUICK = TrainConfig(
-    total_steps=98_304,
+    total_steps=262_144,
     num_envs=128,
     num_steps=32,
     update_epochs=4,

@@ -41,14 +41,15 @@ DATA_AXIS = "data"
 
 
 def build_env(map_path: str | None, env_config: EnvConfig = EnvConfig()) -> AutoResetWrapper:
-    """The auto-resetting training environment: the map's training scenario bank."""
+    """The auto-resetting training environment: the map's training scenario bank, the victim's
+    building drawn afresh among each scenario's suspects every episode (see :class:`BankGenerator`)."""
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
     from swarmjax.scenario.generator import BankGenerator
 
     city, _ = open_map(map_path)
     bank = scenario_bank(city, env_config, "train")
-    return AutoResetWrapper(SwarmEnv(city, env_config, generator=BankGenerator(bank.scenarios)))
+    return AutoResetWrapper(SwarmEnv(city, env_config, generator=BankGenerator(bank.scenarios, shuffle_goals=True)))
 
 
 def talent_space(config: TrainConfig) -> dict[str, Any]:
