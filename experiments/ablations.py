@@ -12,8 +12,10 @@ from __future__ import annotations
 import argparse
 import sys
 
+from swarmjax.devices import parse_devices
 from swarmjax.errors import SwarmjaxError
 from swarmjax.study.ablations import TRANSFERS, VARIANTS, AblationConfig, run_ablations
+from swarmjax.train.config import preset
 
 
 def main() -> int:
@@ -25,6 +27,7 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--episodes", type=int, default=250)
     parser.add_argument("--steps", type=int, help="training decisions per seed (default: the preset's)")
+    parser.add_argument("--devices", default="auto", help="devices per training: N or auto (one per CPU core)")
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
     split = lambda text: tuple(v for v in text.split(",") if v)  # noqa: E731
@@ -32,6 +35,7 @@ def main() -> int:
         cfg = AblationConfig(
             preset=args.preset, variants=split(args.variants), transfers=split(args.transfers),
             map_path=args.map_path, seeds=args.seeds, episodes=args.episodes, steps=args.steps,
+            devices=parse_devices(args.devices, preset(args.preset).num_envs),
         )
         table = run_ablations(args.out, cfg)
     except SwarmjaxError as err:

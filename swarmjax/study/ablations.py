@@ -61,6 +61,7 @@ class AblationConfig:
         steps: training decisions per seed (``None``: the preset's).
         overrides: further ``TrainConfig`` fields for every variant (e.g. a tiny network in tests).
         seed: base PRNG seed.
+        devices: devices each training splits its environment batch over.
     """
 
     preset: str = "quick"
@@ -72,6 +73,7 @@ class AblationConfig:
     steps: int | None = None
     overrides: tuple[tuple[str, Any], ...] = ()
     seed: int = 0
+    devices: int = 1
 
     def __post_init__(self) -> None:
         unknown = [v for v in self.variants if v not in VARIANTS] + [t for t in self.transfers if t not in TRANSFERS]
@@ -121,7 +123,10 @@ def _train_and_test(cfg: AblationConfig, variant: str) -> Callable[[Path, dict],
         from swarmjax.train.run import train_run
 
         resume = (folder / "checkpoints").exists() and any((folder / "checkpoints").iterdir())
-        train_run(folder, cfg.train_config(variant), map_path=cfg.map_path, seeds=cfg.seeds, seed=cfg.seed, resume=resume)
+        train_run(
+            folder, cfg.train_config(variant), map_path=cfg.map_path, seeds=cfg.seeds, devices=cfg.devices,
+            seed=cfg.seed, resume=resume,
+        )
         city, _ = open_map(cfg.map_path)
         bank = scenario_bank(city, EnvConfig(), "test").generator()
         result = evaluate_run(folder, SwarmEnv(city, generator=bank), bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7))
