@@ -1,5 +1,7 @@
 """``evaluate``: the SPEC section 7 keys, intervals over seeds, per-episode talents, bad arguments."""
 
+import json
+
 import jax
 import pytest
 
@@ -43,3 +45,24 @@ def test_bad_arguments(setup):
     env, bank = setup
     with pytest.raises(SwarmjaxError):
         evaluate(env, random_policy, scenarios=bank, episodes=0, seeds=1, key=jax.random.key(0))
+
+
+def test_cli_flies_a_baseline_with_given_talents(capsys, tmp_path):
+    """``evaluate --policy greedy --talents``: a poor body costs the greedy commander successes on
+    the shipped test bank (the same 40 missions, so the comparison is paired), and bad talents or
+    talents with a RUN are one error line each."""
+    from swarmjax.cli import main
+
+    def success(*extra):
+        args = ["evaluate", "--policy", "greedy", "--episodes", "40", "--seeds", "1", "--json", *extra]
+        assert main(args) == 0
+        return json.loads(capsys.readouterr().out)
+
+    default, poor = success(), success("--talents", "0.1,16,3000")
+    assert poor["talents"] == {"search_speed": pytest.approx(0.1), "cruise_speed_mps": 16.0, "range_m": 3000.0}
+    assert poor["success_rate"] < default["success_rate"] - 0.05
+    for bad in (["--policy", "greedy", "--talents", "1,2"], ["--policy", "random", "--talents", "2,20,5000"],
+                [str(tmp_path), "--talents", "0.5,20,5000"]):
+        assert main(["evaluate", *bad]) == 2
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert len(errors) == 3 and all(line.startswith("error: ") for line in errors)

@@ -2,7 +2,10 @@
 
 Prints a short table, or with ``--json`` one JSON object with the SPEC section 7 keys. A RUN is
 tested as in the paper's testing phase: deterministic actions and talents, every training seed,
-intervals over the seeds. ``--replay`` draws one episode of the first bank scenario to a PNG.
+intervals over the seeds. ``--talents S,C,R`` flies a baseline commander with that design instead
+of the environment's default: a policy-free check of how much the body matters on a bank (if the
+greedy commander's success does not move with the talents, no co-design can gain there).
+``--replay`` draws one episode of the first bank scenario to a PNG.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ def register(sub) -> None:
     p.add_argument("--policy", choices=("random", "greedy"), help="a baseline policy instead of a RUN")
     p.add_argument("--map", metavar="MAP", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
     p.add_argument("--scenarios", choices=("test", "train"), default="test")
+    p.add_argument("--talents", metavar="S,C,R", help="with --policy: the design it flies (search speed, cruise m/s, range m)")
     p.add_argument("--episodes", type=int, default=250, help="episodes per seed (default 250)")
     p.add_argument("--seeds", type=int, default=5, help="independent seeds for the 95%% intervals (default 5)")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
@@ -33,10 +37,13 @@ def run(args: argparse.Namespace) -> int:
         raise SwarmjaxError("give either a RUN directory or --policy random|greedy")
     if args.episodes < 1 or args.seeds < 1:
         raise SwarmjaxError("--episodes and --seeds must be at least 1")
+    if args.talents is not None and args.run is not None:
+        raise SwarmjaxError("--talents is for --policy; a RUN flies the talents it learned")
 
     import jax
 
     from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy, random_policy
+    from swarmjax.env.types import TALENT_NAMES
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
     from swarmjax.study.evaluate import evaluate
@@ -54,10 +61,16 @@ def run(args: argparse.Namespace) -> int:
         name = f"trained ({result['mode']})"
         policy, talents = load_policy(args.run)
     else:
+        from swarmjax.commands.finalize import parse_talents
+
         name = args.policy
         policy = {"random": random_policy, "greedy": greedy_policy}[args.policy]
-        talents = None
-        result = evaluate(env, policy, scenarios=bank, episodes=args.episodes, seeds=args.seeds, key=key)
+        talents = None if args.talents is None else parse_talents(args.talents)
+        params = env.default_params() if talents is None else env.make_params(talents)
+        result = evaluate(
+            env, policy, scenarios=bank, episodes=args.episodes, seeds=args.seeds, key=key, params_fn=lambda _k: params
+        )
+        result["talents"] = dict(zip(TALENT_NAMES, map(float, params.talents)))
     result |= {"policy": name, "scenarios": args.scenarios, "bank": bank.source}
     if args.replay:
         from swarmjax.env.render import play_episode, replay_png
