@@ -112,3 +112,8 @@ def test_auto_devices_divide_the_environment_batch():
     for num_envs in (1, 7, 128):
         n = auto_devices(num_envs)
         assert 1 <= n <= len(jax.devices()) and num_envs % n == 0
+
+
+def test_training_draws_fresh_victims_unless_the_config_says_not():
+    assert build_env(None).env.generator.shuffle_goals
+    assert not build_env(None, fresh_victims=False).env.generator.shuffle_goals

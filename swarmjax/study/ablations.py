@@ -12,7 +12,9 @@ talents, intervals over training seeds):
 * ``shortest_routes``: one path class (every order takes the shortest route) — what choosing
   the route buys;
 * ``paper_features``: the building encoder sees only the paper's five features, not the ones
-  :mod:`swarmjax.policy.features` derives — what those buy.
+  :mod:`swarmjax.policy.features` derives — what those buy;
+* ``fixed_victims``: training keeps each bank scenario's one victim instead of drawing it afresh
+  among the suspects every episode (the paper's 30 fixed scenarios) — what the fresh draw buys.
 
 Transfer: the ``codesign`` policy, trained on one map with the training team sizes, is also tested
 on scenarios with teams larger than any in training, on a procedural city and on a second real
@@ -41,6 +43,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "mlp_encoder": {"encoder": "mlp"},
     "shortest_routes": {"path_classes": 1},
     "paper_features": {"derived_features": False},
+    "fixed_victims": {"fresh_victims": False},
 }
 
 #: Transfer test name -> what it tests the ``codesign`` policy on.

@@ -222,7 +222,7 @@ class PopulationPrograms:
 def population_programs(config: TrainConfig, map_path: str | None, fitness_episodes: int) -> PopulationPrograms:
     """The programs of a setting, kept per process: the search, the final training and the
     throughput stage (and tests) share one set of compilations."""
-    return PopulationPrograms(config, build_env(map_path), fitness_episodes)
+    return PopulationPrograms(config, build_env(map_path, fresh_victims=config.fresh_victims), fitness_episodes)
 
 
 class PopulationResult(NamedTuple):

@@ -49,6 +49,9 @@ class TrainConfig:
         path_classes: 3 (the paper) or 1 (ablation: shortest routes only).
         derived_features: give the building encoder the features the policy derives from the
             observation (distance to the acting platoon, team goals, reachability per class).
+        fresh_victims: draw each training episode's victim afresh among its scenario's suspects
+            (``False``: the bank's one victim per scenario, as in the paper; ablation). See
+            :class:`~swarmjax.scenario.generator.BankGenerator`.
     """
 
     mode: str = "codesign"
@@ -77,6 +80,7 @@ class TrainConfig:
     encoder: str = "gcapcn"
     path_classes: int = 3
     derived_features: bool = True
+    fresh_victims: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
