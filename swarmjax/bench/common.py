@@ -10,7 +10,6 @@ from typing import Any, Callable
 import jax
 
 
-
 def cpu_model() -> str:
     try:
         with open("/proc/cpuinfo") as f:

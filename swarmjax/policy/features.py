@@ -10,7 +10,9 @@ the decoders inputs they can use at once. Measured effect: ``docs/training.md``.
 
 The suspect's absolute map position is left out, and only its offset from the acting platoon
 kept: the training bank has 30 scenarios with one depot, and absolute positions let a policy
-learn where those 30 victims sit instead of how to find one.
+learn where those 30 victims sit instead of how to find one. (Training also draws each episode's
+victim afresh, :class:`~swarmjax.scenario.generator.BankGenerator`, which removes the rest of
+that shortcut: offsets from the depot identify a scenario just as well.)
 
 Per building slot (all computed from :class:`~swarmjax.env.types.Observation` fields), after the
 paper's victim probability, indoor and outdoor progress:

@@ -279,6 +279,8 @@ class BankGenerator:
 
     def __call__(self, key: jax.Array) -> Scenario:
         if not self.shuffle_goals:
+            # The whole key picks the scenario, as before the option existed, so evaluation and
+            # tests that draw from a plain bank see the same missions they always did.
             return self.get(jax.random.randint(key, (), 0, self.num_scenarios))
         k_pick, k_goal = jax.random.split(key)
         scenario = self.get(jax.random.randint(k_pick, (), 0, self.num_scenarios))
