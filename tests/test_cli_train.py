@@ -14,17 +14,20 @@ import pytest
 
 from swarmjax.cli import main
 from swarmjax.design import pareto
+from swarmjax.env import EnvConfig
 from swarmjax.env.types import TALENT_NAMES, EnvParams
+from swarmjax.errors import SwarmjaxError
+from swarmjax.scenario.banks import scenario_bank
 from swarmjax.train import config as train_config
 from swarmjax.train import progress
 from swarmjax.devices import auto_devices
 from swarmjax.train.checkpoint import CheckpointStore
-from swarmjax.train.run import build_env, load_policy
+from swarmjax.train.run import build_env, load_policy, training_env
 
 #: What ``--preset quick`` means in these tests: the real simulator with a tiny network.
 TINY = train_config.QUICK.replace(
     total_steps=32 * 16 * 4, num_envs=32, num_steps=16, update_epochs=4, num_minibatches=2,
-    width=8, moments=2, hops=1, heads=2, lr=3e-3,
+    width=8, moments=2, hops=1, heads=2, lr=3e-3, train_scenarios=30,
 )  # fmt: skip
 SEEDS = 2
 
@@ -103,9 +106,10 @@ def test_bad_input_is_one_error_line(runs, tmp_path, capsys):
     for devices in ("two", "0"):
         assert main(["train", "--mode", "codesign", "--devices", devices, "--out", str(tmp_path / "d")]) == 2
     assert main(["codesign", "--devices", "-1", "--out", str(tmp_path / "s")]) == 2
+    assert main(["train", "--mode", "codesign", "--train-scenarios", "1001", "--out", str(tmp_path / "b")]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
-    assert len(errors) == 6 and all(line.startswith("error: ") for line in errors)
-    assert not (tmp_path / "d").exists() and not (tmp_path / "s").exists()
+    assert len(errors) == 7 and all(line.startswith("error: ") for line in errors)
+    assert not any((tmp_path / name).exists() for name in ("d", "s", "b"))
 
 
 def test_auto_devices_divide_the_environment_batch():
@@ -117,3 +121,18 @@ def test_auto_devices_divide_the_environment_batch():
 def test_training_draws_fresh_victims_unless_the_config_says_not():
     assert build_env(None).env.generator.shuffle_goals
     assert not build_env(None, fresh_victims=False).env.generator.shuffle_goals
+
+
+def test_a_larger_training_bank_extends_the_shipped_one_and_bad_sizes_are_refused():
+    shipped = build_env(None).env.generator.bank
+    assert shipped.goal.shape[0] == 30
+    larger = training_env(TINY.replace(train_scenarios=33), None).env.generator.bank
+    assert larger.goal.shape[0] == 33
+    for name in ("bld", "goal", "adv_type", "patrol", "robots", "t_max", "route_dist"):
+        np.testing.assert_array_equal(np.asarray(getattr(larger, name))[:30], np.asarray(getattr(shipped, name)))
+    # The three new ones are new missions, not copies of the first.
+    assert not np.array_equal(np.asarray(larger.bld)[30:], np.asarray(shipped.bld)[:3])
+    with pytest.raises(SwarmjaxError, match="train_scenarios"):
+        TINY.replace(train_scenarios=0)
+    with pytest.raises(SwarmjaxError, match="only the train bank"):
+        scenario_bank(build_env(None).env.city, EnvConfig(), "test", size=41)

@@ -20,7 +20,9 @@ from swarmjax.study.stages import run_stages
 from swarmjax.train import config as train_config
 from swarmjax.train.run import load_run
 
-TINY = train_config.QUICK.replace(update_epochs=1, num_minibatches=2, width=8, moments=2, hops=1, heads=2)
+TINY = train_config.QUICK.replace(
+    update_epochs=1, num_minibatches=2, width=8, moments=2, hops=1, heads=2, train_scenarios=30
+)
 SMALL = dict(
     population=4, generations=2, steps=128, num_envs=8, num_steps=8, fitness_episodes=8, episodes=8, throughput=(4,)
 )

@@ -1,7 +1,7 @@
 """``swarmjax train``: talent-infused PPO (or the fixed-design baseline) on a map, with checkpoints.
 
     swarmjax train --mode codesign|fixed [--map MAP.npz] [--preset quick|paper] [--steps N]
-                   [--seeds K] [--devices N|auto] --out RUN [--resume]
+                   [--train-scenarios S] [--seeds K] [--devices N|auto] --out RUN [--resume]
 """
 
 from __future__ import annotations
@@ -19,6 +19,10 @@ def register(sub) -> None:
     p.add_argument("--map", metavar="MAP", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
     p.add_argument("--preset", choices=tuple(PRESETS), default="quick", help="hyper-parameters (default: quick)")
     p.add_argument("--steps", type=int, metavar="N", help="environment decisions per seed (default: the preset's)")
+    p.add_argument(
+        "--train-scenarios", type=int, metavar="S",
+        help="training bank size, 1-1000 (default: the preset's: quick 1,000, paper the paper's 30)",
+    )
     p.add_argument("--seeds", type=int, default=1, metavar="K", help="independent seeds trained together (vmap)")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
     p.add_argument(
@@ -45,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     overrides = {"mode": args.mode}
     if args.steps is not None:
         overrides["total_steps"] = args.steps
+    if args.train_scenarios is not None:
+        overrides["train_scenarios"] = args.train_scenarios
     config = preset(args.preset, **overrides)
     devices = parse_devices(args.devices, config.num_envs)
     talents = train_run(

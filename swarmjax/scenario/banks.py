@@ -45,6 +45,8 @@ from swarmjax.scenario.types import ADV_DYNAMIC, ADV_NAMES, ADV_NONE, SPEC_FIELD
 BANK_FORMAT_VERSION = 1
 #: Bank sizes per split, and the first seed of the deterministic banks for maps without files.
 SPLITS = {"train": (30, 1_000), "test": (40, 2_000)}
+#: Largest training bank: its seeds stop short of the test bank's first seed.
+MAX_TRAIN_SCENARIOS = SPLITS["test"][1] - SPLITS["train"][1]
 
 # Compiled once per process (and per shapes / static config), shared by every bank built.
 _attach_all = jax.jit(jax.vmap(attach_routes, in_axes=(None, 0)))
@@ -321,17 +323,30 @@ def shipped_bank_path(split: str) -> Path:
     return Path(str(files("swarmjax.scenario") / "banks" / f"{split}.npz"))
 
 
-def scenario_bank(city: CityMap, config: EnvConfig, split: str) -> ScenarioBank:
+def scenario_bank(city: CityMap, config: EnvConfig, split: str, size: int | None = None) -> ScenarioBank:
     """The ``train`` or ``test`` bank for ``city``: the shipped file if it was built for this map
-    (and this config's slot counts), else a deterministic draw of the same size."""
+    (and this config's slot counts), else a deterministic draw of the same size.
+
+    Args:
+        size: a ``train`` bank of another size than the paper's 30: the sampler's draws from the
+            same seeds on (the first 30 are the shipped ones), at most :data:`MAX_TRAIN_SCENARIOS`
+            so that no training seed reaches the test bank's.
+    """
     if split not in SPLITS:
         raise SwarmjaxError(f"unknown scenario split {split!r}; use one of {', '.join(SPLITS)}")
-    path = shipped_bank_path(split)
-    if path.is_file() and config_matches_shipped(config):
-        meta, _ = _read_bank_file(path)
-        if meta.get("map_fingerprint") == map_fingerprint(city):
-            return load_bank(path, city, config)
-    size, seed = SPLITS[split]
+    default_size, seed = SPLITS[split]
+    if size is not None and size != default_size:
+        if split != "train" or not 1 <= size <= MAX_TRAIN_SCENARIOS:
+            raise SwarmjaxError(
+                f"only the train bank can be resized, to 1..{MAX_TRAIN_SCENARIOS} scenarios; got {split} with {size}"
+            )
+    else:
+        size = default_size
+        path = shipped_bank_path(split)
+        if path.is_file() and config_matches_shipped(config):
+            meta, _ = _read_bank_file(path)
+            if meta.get("map_fingerprint") == map_fingerprint(city):
+                return load_bank(path, city, config)
     ranges = HARD
     ranges = _fit_ranges(ranges, config, city)
     scenarios = sample_bank(city, config, ranges, size, seed)

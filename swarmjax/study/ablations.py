@@ -15,6 +15,9 @@ talents, intervals over training seeds):
   :mod:`swarmjax.policy.features` derives — what those buy;
 * ``fixed_victims``: training keeps each bank scenario's one victim instead of drawing it afresh
   among the suspects every episode (the paper's 30 fixed scenarios) — what the fresh draw buys.
+* ``paper_bank``: training draws from the paper's 30 scenarios instead of the quick preset's
+  1,000 of the same distribution (the first 30 are those) — what the larger bank buys (at the
+  ``paper`` preset, which trains on 30, it is the ``codesign`` variant again).
 
 Transfer: the ``codesign`` policy, trained on one map with the training team sizes, is also tested
 on scenarios with teams larger than any in training, on a procedural city and on a second real
@@ -44,6 +47,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "shortest_routes": {"path_classes": 1},
     "paper_features": {"derived_features": False},
     "fixed_victims": {"fresh_victims": False},
+    "paper_bank": {"train_scenarios": 30},
 }
 
 #: Transfer test name -> what it tests the ``codesign`` policy on.

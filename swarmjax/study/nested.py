@@ -46,7 +46,7 @@ from swarmjax.study.report import fmt, pyplot, save_figure
 from swarmjax.study.stages import Stage, run_stages
 from swarmjax.train.config import TrainConfig, preset
 from swarmjax.train.ppo import Trainer, TrainState, make_trainer
-from swarmjax.train.run import best_seed, build_env, default_chunk, greedy_action
+from swarmjax.train.run import best_seed, default_chunk, greedy_action, training_env
 
 #: The paper's estimate of one nested NSGA-II run (section 5.E), hours, and the protocol behind it.
 PAPER_NESTED_HOURS = 2333.0
@@ -163,7 +163,7 @@ class PopulationPrograms:
 
     Args:
         config: each design's :class:`TrainConfig` (``fixed`` mode).
-        env: the auto-resetting training environment (:func:`swarmjax.train.run.build_env`); its
+        env: the auto-resetting training environment (:func:`swarmjax.train.run.training_env`); its
             generator is the training bank, which also scores the designs.
         fitness_episodes: greedy episodes per design on that bank.
     """
@@ -222,7 +222,7 @@ class PopulationPrograms:
 def population_programs(config: TrainConfig, map_path: str | None, fitness_episodes: int) -> PopulationPrograms:
     """The programs of a setting, kept per process: the search, the final training and the
     throughput stage (and tests) share one set of compilations."""
-    return PopulationPrograms(config, build_env(map_path, fresh_victims=config.fresh_victims), fitness_episodes)
+    return PopulationPrograms(config, training_env(config, map_path), fitness_episodes)
 
 
 class PopulationResult(NamedTuple):

@@ -12,6 +12,7 @@ from typing import Any
 
 from swarmjax.errors import SwarmjaxError
 from swarmjax.policy.actor_critic import ENCODERS, NUM_PATH_CLASSES
+from swarmjax.scenario.banks import MAX_TRAIN_SCENARIOS
 
 MODES = ("codesign", "fixed")
 
@@ -52,6 +53,8 @@ class TrainConfig:
         fresh_victims: draw each training episode's victim afresh among its scenario's suspects
             (``False``: the bank's one victim per scenario, as in the paper; ablation). See
             :class:`~swarmjax.scenario.generator.BankGenerator`.
+        train_scenarios: training bank size: the paper's 30, or more scenarios drawn from the same
+            distribution (:func:`~swarmjax.scenario.banks.scenario_bank`).
     """
 
     mode: str = "codesign"
@@ -81,6 +84,7 @@ class TrainConfig:
     path_classes: int = 3
     derived_features: bool = True
     fresh_victims: bool = True
+    train_scenarios: int = 30
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -93,6 +97,8 @@ class TrainConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise SwarmjaxError(f"TrainConfig.{name} must be at least 1, got {getattr(self, name)}")
+        if not 1 <= self.train_scenarios <= MAX_TRAIN_SCENARIOS:
+            raise SwarmjaxError(f"TrainConfig.train_scenarios must be 1..{MAX_TRAIN_SCENARIOS}, got {self.train_scenarios}")
         if self.hops < 0:
             raise SwarmjaxError(f"TrainConfig.hops must be non-negative, got {self.hops}")
         if self.total_steps < self.batch_size:
@@ -147,6 +153,10 @@ PAPER = TrainConfig()
 
 #: A few minutes on a 2-core CPU: a smaller network and run, sized so that the whole
 #: ``swarmjax codesign --preset quick`` study (two trainings of 3 seeds) fits in about 10 minutes.
+#: Two choices are ours, each measured over 6 seeds at this budget (``docs/training.md``): one
+#: Laplacian power (the policy's graphs have 4-10 nodes; 6 % faster per update, and no worse) and a
+#: training bank of 1,000 scenarios of the same distribution instead of the paper's 30 (its
+#: policies memorise less and test 5 points higher).
 QUICK = TrainConfig(
     total_steps=262_144,
     num_envs=128,
@@ -155,8 +165,9 @@ QUICK = TrainConfig(
     num_minibatches=4,
     width=32,
     moments=2,
-    hops=2,
+    hops=1,
     heads=4,
+    train_scenarios=1000,
 )
 
 PRESETS = {"quick": QUICK, "paper": PAPER}

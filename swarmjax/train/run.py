@@ -40,17 +40,31 @@ from swarmjax.train.progress import MetricsLog, ProgressBar, metric_rows, read_r
 DATA_AXIS = "data"
 
 
-def build_env(map_path: str | None, env_config: EnvConfig = EnvConfig(), *, fresh_victims: bool = True) -> AutoResetWrapper:
-    """The auto-resetting training environment: the map's training scenario bank, by default with
-    the victim's building drawn afresh among each scenario's suspects every episode (see
-    :class:`BankGenerator` and ``TrainConfig.fresh_victims``)."""
+@functools.lru_cache(maxsize=4)
+def build_env(
+    map_path: str | None,
+    env_config: EnvConfig = EnvConfig(),
+    *,
+    fresh_victims: bool = True,
+    train_scenarios: int | None = None,
+) -> AutoResetWrapper:
+    """The auto-resetting training environment: the map's training scenario bank (of
+    ``train_scenarios`` scenarios, default the paper's 30), by default with the victim's building
+    drawn afresh among each scenario's suspects every episode (see :class:`BankGenerator` and
+    ``TrainConfig.fresh_victims``). Kept per process: a sampled bank of 1,000 scenarios takes
+    seconds to route, and a study's two trainings fly the same bank."""
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
     from swarmjax.scenario.generator import BankGenerator
 
     city, _ = open_map(map_path)
-    bank = scenario_bank(city, env_config, "train")
+    bank = scenario_bank(city, env_config, "train", size=train_scenarios)
     return AutoResetWrapper(SwarmEnv(city, env_config, generator=BankGenerator(bank.scenarios, shuffle_goals=fresh_victims)))
+
+
+def training_env(config: TrainConfig, map_path: str | None) -> AutoResetWrapper:
+    """:func:`build_env` as ``config`` asks for it."""
+    return build_env(map_path, fresh_victims=config.fresh_victims, train_scenarios=config.train_scenarios)
 
 
 def talent_space(config: TrainConfig) -> dict[str, Any]:
@@ -127,7 +141,7 @@ class Compiled:
 def _default_compiled(config: TrainConfig, map_path: str | None, seeds: int, devices: int, chunk: int) -> Compiled:
     """The programs of a setting, kept so a process that trains it again (a resume after an
     interrupt in a notebook, repeated runs of a study) compiles once."""
-    return Compiled(config, build_env(map_path, fresh_victims=config.fresh_victims), seeds, devices, chunk, talent_space(config))
+    return Compiled(config, training_env(config, map_path), seeds, devices, chunk, talent_space(config))
 
 
 def _map_record(map_path: str | None) -> str | None:
@@ -222,7 +236,7 @@ def train_run(
     if env is None and talents is None:
         compiled = _default_compiled(config, map_path, seeds, devices, chunk)
     else:
-        env = build_env(map_path, fresh_victims=config.fresh_victims) if env is None else env
+        env = training_env(config, map_path) if env is None else env
         compiled = Compiled(config, env, seeds, devices, chunk, talent_space(config) if talents is None else talents)
     store = CheckpointStore(store_dir)
     done = store.latest_step() if resume else None
