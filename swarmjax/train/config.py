@@ -152,7 +152,8 @@ class TrainConfig:
 PAPER = TrainConfig()
 
 #: A few minutes on a 2-core CPU: a smaller network and run, sized so that the whole
-#: ``swarmjax codesign --preset quick`` study (two trainings of 3 seeds) fits in about 10 minutes.
+#: ``swarmjax codesign --preset quick`` study (two trainings of 3 seeds) takes about 10 minutes
+#: (8.6 min on a 2-core Xeon before the two changes below; 13.5 min after them on a slower EPYC).
 #: Two choices are ours, each measured over 6 seeds at this budget (``docs/training.md``): one
 #: Laplacian power (the policy's graphs have 4-10 nodes; 6 % faster per update, and no worse) and a
 #: training bank of 1,000 scenarios of the same distribution instead of the paper's 30 (its
