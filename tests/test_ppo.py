@@ -235,3 +235,13 @@ def test_two_device_training_with_the_real_simulator(tmp_path):
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["rows"] == 2 and out["episodes"] > 0
     assert 1_000.0 < out["range_m"] < 60_000.0  # a decoded Pareto talent, finite
+
+    # The run's checkpoints were written from two host devices; a plain one-device process (what
+    # `swarmjax evaluate RUN` is) must load them. Orbax alone refused: "Topology mismatch".
+    one_device = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | {"JAX_PLATFORMS": "cpu"}
+    evaluate = [sys.executable, "-m", "swarmjax.cli", "evaluate", str(tmp_path / "run"), "--episodes", "4", "--json"]
+    proc = subprocess.run(evaluate, env=one_device, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    tested = json.loads(proc.stdout)
+    assert 0.0 <= tested["success_rate"] <= 1.0
+    assert tested["talents"][0]["range_m"] == pytest.approx(out["range_m"], rel=1e-5)

@@ -32,7 +32,9 @@ class CheckpointStore:
     def __init__(self, directory: str | os.PathLike, max_to_keep: int = 2):
         self.directory = Path(directory).absolute()
         options = ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True, enable_async_checkpointing=False)
-        self._manager = ocp.CheckpointManager(self.directory, options=options)
+        self._manager = ocp.CheckpointManager(
+            self.directory, options=options, item_handlers=ocp.StandardCheckpointHandler()
+        )
 
     def latest_step(self) -> int | None:
         """The newest complete checkpoint's update count, or ``None``."""
@@ -52,19 +54,25 @@ class CheckpointStore:
         step = self.latest_step() if step is None else step
         if step is None:
             raise SwarmjaxError(f"no checkpoint in {self.directory}; start the run without --resume")
-        abstract = jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype), like)
-        restored = self._manager.restore(step, args=ocp.args.StandardRestore(abstract))
-        # Orbax hands back arrays committed to a device; a fresh state's arrays are uncommitted, and
-        # jit compiles separately for each, so a resumed run would compile its programs twice.
-        return jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), restored)
+        return self._restore_here(step, like)
 
     def restore_params(self, step: int | None = None) -> Any:
         """Only the network parameters of checkpoint ``step``, without knowing the rest's shapes."""
         step = self.latest_step() if step is None else step
         if step is None:
             raise SwarmjaxError(f"no checkpoint in {self.directory}; train first")
-        raw = self._manager.restore(step, args=ocp.args.StandardRestore())
-        return raw["params"]
+        return self._restore_here(step, self._manager.item_metadata(step).tree)["params"]
+
+    def _restore_here(self, step: int, like: Any) -> Any:
+        # Orbax would put every array back on the devices it was saved from, and refuses when this
+        # process has others: a run trained on two host devices must still load in a one-device
+        # `swarmjax evaluate`. The state is replicated, so one device of this process holds it all.
+        here = jax.sharding.SingleDeviceSharding(jax.devices()[0])
+        abstract = jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=here), like)
+        restored = self._manager.restore(step, args=ocp.args.StandardRestore(abstract))
+        # Orbax hands back arrays committed to a device; a fresh state's arrays are uncommitted, and
+        # jit compiles separately for each, so a resumed run would compile its programs twice.
+        return jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), restored)
 
     def close(self) -> None:
         self._manager.close()
