@@ -88,13 +88,29 @@ def default_chunk(num_updates: int) -> int:
     return _divisor_at_most(num_updates, max(1, num_updates // 50))
 
 
+def over_seeds(fn: Callable[[TrainState], Any]) -> Callable[[TrainState], Any]:
+    """``fn`` of one seed's state, applied to a state with a leading seed axis.
+
+    Seeds are independent runs. On accelerators they are batched (``vmap``). On a CPU they run one
+    after the other in the same program (``lax.map``): batching seeds turns every weight gradient
+    into a small batched matmul plus layout copies, and the plain matmuls of one seed at a time
+    measured 14 % faster per update (3.62 s against 4.20 s, quick preset, 3 seeds, 2 host devices
+    of a 2-core CPU; ``docs/training.md``). The results are the same runs either way.
+    """
+    if jax.default_backend() == "cpu":
+        return lambda states: jax.lax.map(fn, states)
+    return jax.vmap(fn)
+
+
 class Compiled:
-    """The jitted, seed-vmapped (and, over several devices, sharded) ``init`` and ``chunk``.
+    """The jitted init and chunk of a multi-seed run (sharded over several devices).
+
+    ``init`` is vmapped over seeds; ``chunk`` runs the seeds as :func:`over_seeds` says.
 
     Args:
         config: training config.
         env: auto-resetting environment.
-        seeds: independent runs vmapped together.
+        seeds: independent runs in one program.
         devices: devices to split each seed's environment batch over.
         chunk: updates per ``chunk`` call.
         talents: ``make_trainer`` keywords (:func:`talent_space`).
@@ -113,7 +129,7 @@ class Compiled:
         if devices == 1:
             self.trainer = make_trainer(config, env, **talents)
             self.init = jax.jit(jax.vmap(self.trainer.init))
-            self.chunk = jax.jit(jax.vmap(lambda s: self.trainer.update_chunk(s, chunk)))
+            self.chunk = jax.jit(over_seeds(lambda s: self.trainer.update_chunk(s, chunk)))
             return
         self.trainer = make_trainer(config, env, num_envs=config.num_envs // devices, axis_name=DATA_AXIS, **talents)
         mesh = Mesh(np.asarray(available[:devices]), (DATA_AXIS,))
@@ -127,7 +143,7 @@ class Compiled:
         # function, which shard_map's replication check rejects although the result is per device.
         shard = functools.partial(jax.shard_map, mesh=mesh, check_vma=False)
         self.init = jax.jit(shard(jax.vmap(self.trainer.init), in_specs=replicated, out_specs=spec))
-        chunk_fn = jax.vmap(lambda s: self.trainer.update_chunk(s, chunk))
+        chunk_fn = over_seeds(lambda s: self.trainer.update_chunk(s, chunk))
         self.chunk = jax.jit(shard(chunk_fn, in_specs=(spec,), out_specs=(spec, replicated)))
 
     def keys(self, seed: int) -> jax.Array:
@@ -206,7 +222,7 @@ def train_run(
         run_dir: the run directory (created).
         config: training config (on resume it must equal the recorded one).
         map_path: compiled map (default: the embedded map).
-        seeds: independent seeds, vmapped.
+        seeds: independent seeds, trained in one program.
         devices: devices to shard the environment batch over.
         seed: base PRNG seed.
         resume: continue from the newest checkpoint.
