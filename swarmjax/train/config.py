@@ -153,17 +153,18 @@ PAPER = TrainConfig()
 
 #: A few minutes on a 2-core CPU: a smaller network and run, sized so that the whole
 #: ``swarmjax codesign --preset quick`` study (two trainings of 3 seeds) takes about 10 minutes
-#: (8.6 min on a 2-core Xeon before the two changes below; 13.5 min after them on a slower EPYC).
-#: Two choices are ours, each measured over 6 seeds at this budget (``docs/training.md``): one
-#: Laplacian power (the policy's graphs have 4-10 nodes; 6 % faster per update, and no worse) and a
+#: (8.6 min on a 2-core Xeon before the changes below; see the README for this release's time).
+#: Three choices are ours, each measured over 6 seeds at this budget (``docs/training.md``): one
+#: Laplacian power (the policy's graphs have 4-10 nodes; 6 % faster per update, and no worse), a
 #: training bank of 1,000 scenarios of the same distribution instead of the paper's 30 (its
-#: policies memorise less and test 5 points higher).
+#: policies memorise less and test 5 points higher), and 8 minibatches of 512 instead of 4 of
+#: 1,024 (twice the Adam steps at the same cost per update; 3 points higher).
 QUICK = TrainConfig(
     total_steps=262_144,
     num_envs=128,
     num_steps=32,
     update_epochs=4,
-    num_minibatches=4,
+    num_minibatches=8,
     width=32,
     moments=2,
     hops=1,
