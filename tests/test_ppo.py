@@ -17,6 +17,7 @@ from swarmjax.env.types import FIRST, LAST, MID, Observation, TimeStep
 from swarmjax.train.checkpoint import CheckpointStore
 from swarmjax.train.config import TrainConfig
 from swarmjax.train.ppo import gae, make_train, make_trainer
+from swarmjax.train.run import over_seeds
 
 # --------------------------------------------------------------------------- a toy environment
 
@@ -148,6 +149,22 @@ def test_train_traces_once_and_equals_its_chunks(toy):
     for a, b in zip(jax.tree.leaves(state), jax.tree.leaves(chunked)):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(metrics["return"], np.concatenate([m1["return"], m2["return"]]))
+
+
+def test_seeds_mapped_on_cpu_are_the_batched_runs(toy):
+    # The CLI's program runs seeds with lax.map on a CPU (faster there) and vmap elsewhere; both
+    # must train the same independent runs, and each seed must be the run it would be alone.
+    trainer, init, chunk = toy
+    assert jax.default_backend() == "cpu"
+    states = jax.jit(jax.vmap(trainer.init))(jax.random.split(jax.random.PRNGKey(3), 2))
+    one_seed = lambda s: trainer.update_chunk(s, 2)  # noqa: E731
+    mapped, m_mapped = jax.jit(over_seeds(one_seed))(states)
+    batched, m_batched = jax.jit(jax.vmap(one_seed))(states)
+    alone, _ = chunk(jax.tree.map(lambda x: x[1], states))
+    for a, b, c in zip(jax.tree.leaves(mapped), jax.tree.leaves(batched), jax.tree.leaves(alone)):
+        np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(a[1], c, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(m_mapped["return"], m_batched["return"], rtol=1e-4, atol=1e-5)
 
 
 def test_resume_from_checkpoint_is_bit_for_bit(toy, tmp_path):
