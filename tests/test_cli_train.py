@@ -126,6 +126,7 @@ def test_training_draws_fresh_victims_unless_the_config_says_not():
 def test_a_larger_training_bank_extends_the_shipped_one_and_bad_sizes_are_refused():
     shipped = build_env(None).env.generator.bank
     assert shipped.goal.shape[0] == 30
+    assert training_env(TINY, None) is build_env(None)  # the default bank is built once per process
     larger = training_env(TINY.replace(train_scenarios=33), None).env.generator.bank
     assert larger.goal.shape[0] == 33
     for name in ("bld", "goal", "adv_type", "patrol", "robots", "t_max", "route_dist"):

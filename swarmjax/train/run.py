@@ -40,7 +40,6 @@ from swarmjax.train.progress import MetricsLog, ProgressBar, metric_rows, read_r
 DATA_AXIS = "data"
 
 
-@functools.lru_cache(maxsize=4)
 def build_env(
     map_path: str | None,
     env_config: EnvConfig = EnvConfig(),
@@ -53,6 +52,15 @@ def build_env(
     drawn afresh among each scenario's suspects every episode (see :class:`BankGenerator` and
     ``TrainConfig.fresh_victims``). Kept per process: a sampled bank of 1,000 scenarios takes
     seconds to route, and a study's two trainings fly the same bank."""
+    from swarmjax.scenario.banks import SPLITS
+
+    # One cache key per environment, however the call spells it (the default bank is the paper's 30).
+    size = SPLITS["train"][0] if train_scenarios is None else train_scenarios
+    return _cached_env(map_path, env_config, fresh_victims, size)
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_env(map_path: str | None, env_config: EnvConfig, fresh_victims: bool, train_scenarios: int) -> AutoResetWrapper:
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
     from swarmjax.scenario.generator import BankGenerator
