@@ -5,12 +5,12 @@ import json
 import jax
 import pytest
 
-from swarmjax.env import EnvConfig, SwarmEnv, random_policy
+from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy, random_policy
 from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import sample_bank
 from swarmjax.scenario.generator import BankGenerator, ScenarioRanges
-from swarmjax.study.evaluate import METRICS, evaluate
+from swarmjax.study.evaluate import METRICS, Entrant, evaluate, evaluate_entrants
 
 
 @pytest.fixture(scope="module")
@@ -41,10 +41,29 @@ def test_evaluate_reports_metrics_with_intervals(setup):
     assert result["decisions_mean"] > 1
 
 
+def test_policies_tested_together_meet_what_each_meets_alone(setup):
+    """One batch of several policies (how a study tests its four) plays, for each policy, exactly
+    the episodes its own evaluation plays: same keys, same scenarios, same outcomes."""
+    env, bank = setup
+    entrants = {
+        "greedy": Entrant(lambda _p, k, obs: greedy_policy(k, obs), seeds=2),
+        "random": Entrant(lambda _p, k, obs: random_policy(k, obs), seeds=3),
+    }
+    together = evaluate_entrants(env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1))
+    alone = evaluate(env, greedy_policy, scenarios=bank, episodes=6, seeds=2, key=jax.random.key(1))
+    assert together["random"]["seeds"] == 3 and together["greedy"]["episodes"] == 12
+    for mine, own in zip(together["greedy"]["per_seed"], alone["per_seed"]):
+        assert mine["success_rate"] == own["success_rate"] and mine["completion_time_s"] == own["completion_time_s"]
+        assert mine["reward_mean"] == pytest.approx(own["reward_mean"], abs=1e-6)
+    assert together["greedy"]["decisions_mean"] == alone["decisions_mean"]
+
+
 def test_bad_arguments(setup):
     env, bank = setup
     with pytest.raises(SwarmjaxError):
         evaluate(env, random_policy, scenarios=bank, episodes=0, seeds=1, key=jax.random.key(0))
+    with pytest.raises(SwarmjaxError):
+        evaluate_entrants(env, {"none": Entrant(random_policy, seeds=0)}, scenarios=bank, episodes=4, key=jax.random.key(0))
 
 
 def test_cli_flies_a_baseline_with_given_talents(capsys, tmp_path):

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 
 import jax
@@ -53,10 +54,16 @@ def _leg(route_next: np.ndarray, cls: int, start: int, slot: int, stop: int | No
     return nodes
 
 
+# The simulator's programs, kept per environment (a static argument): replays of several policies
+# in one process compile the reset and the step once.
+_reset = jax.jit(lambda env, key, params, scenario: env.reset_to(key, params, scenario), static_argnums=0)
+_step = jax.jit(lambda env, state, action: env.step(state, action), static_argnums=0)
+
+
 def play_episode(env, policy, scenario, key: jax.Array, params=None, max_steps: int = 500) -> Trajectory:
     """Play ``scenario`` to the end with ``policy(key, obs) -> action``, recording every order."""
     params = env.default_params() if params is None else params
-    reset, step, act = jax.jit(env.reset_to), jax.jit(env.step), jax.jit(policy)
+    reset, step, act = functools.partial(_reset, env), functools.partial(_step, env), jax.jit(policy)
     k_reset, key = jax.random.split(key)
     state, ts = reset(k_reset, params, scenario)
     route_next = np.asarray(scenario.route_next)

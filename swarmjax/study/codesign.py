@@ -157,20 +157,22 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     from swarmjax.env.baselines import greedy_policy, random_policy
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
-    from swarmjax.study.evaluate import evaluate
-    from swarmjax.study.trained import evaluate_run
+    from swarmjax.study.evaluate import Entrant, evaluate_entrants
+    from swarmjax.study.trained import run_entrant, run_result
 
     city, _ = open_map(cfg.map_path)
     env_config = EnvConfig()
     bank = scenario_bank(city, env_config, "test")
     env = SwarmEnv(city, env_config, generator=bank.generator())
-    key = jax.random.PRNGKey(cfg.seed + 7)
-    out = {}
-    for name in ("codesign", "fixed"):
-        out[name] = evaluate_run(results[f"train_{name}"]["run"], env, bank.generator(), episodes=cfg.episodes, key=key)
-        write_json(folder / f"{name}.json", out[name])
+    runs = {name: run_entrant(results[f"train_{name}"]["run"]) for name in ("codesign", "fixed")}
+    entrants = {name: entrant for name, (entrant, _) in runs.items()}
     for name, policy in (("random", random_policy), ("greedy", greedy_policy)):
-        out[name] = evaluate(env, policy, scenarios=bank, episodes=cfg.episodes, seeds=cfg.seeds, key=key)
+        entrants[name] = Entrant(lambda _p, k, obs, f=policy: f(k, obs), seeds=cfg.seeds)
+    # All four in one program: the simulator compiles once for the whole stage.
+    out = evaluate_entrants(env, entrants, scenarios=bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7))
+    for name, (entrant, chosen) in runs.items():
+        out[name] = run_result(out[name], entrant, chosen)
+    for name in entrants:
         write_json(folder / f"{name}.json", out[name])
     out["replays"] = _replays(cfg, folder, results, env, city, bank)
     return out

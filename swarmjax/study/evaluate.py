@@ -3,13 +3,15 @@ survival, completion time) with 95 % confidence intervals over seeds.
 
 A policy is any pure function ``policy(key, observation) -> action`` on one observation; it is
 ``vmap``ped over the episodes, so a trained network (``lambda k, o: net.apply(params, k, o)``)
-plugs in as it is. All episodes of one seed run as one batch in a ``lax.while_loop``.
+plugs in as it is. All episodes of all seeds run as one batch in a ``lax.while_loop``, and so do
+several policies tested together (:func:`evaluate_entrants`): the simulator then compiles once.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from typing import Callable
+from typing import Any, Callable, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -28,38 +30,135 @@ METRICS = ("success_rate", "reward_mean", "survival_rate", "completion_time_s")
 _T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228}
 
 
-def rollout(env: SwarmEnv, policy: Policy, bank: BankGenerator, key: jax.Array, episodes: int, params_fn=None):
-    """Play ``episodes`` episodes, episode ``i`` on bank scenario ``i mod S``, to the end.
+@dataclasses.dataclass(frozen=True)
+class Entrant:
+    """A policy under test: ``seeds`` independent repetitions of the same episodes.
 
-    Returns a dict of per-episode arrays: ``success``, ``reward``, ``survival``, ``time_s``,
-    ``decisions``.
+    Attributes:
+        policy: ``policy(policy_params, key, observation) -> action`` on one observation.
+        seeds: repetitions; each has its own key, and its own ``policy_params`` if given.
+        policy_params: a pytree with a leading seed axis (a trained run's parameters), or ``None``.
+        talents: ``f32[seeds, 3]`` the talents each seed flies with, or ``None``.
+        params_fn: ``params_fn(key) -> EnvParams`` drawn per episode, or ``None``; with neither,
+            episodes fly ``env.default_params()``.
     """
-    k_reset, k_params, k_act = jax.random.split(key, 3)
-    index = jnp.arange(episodes) % bank.num_scenarios
-    if params_fn is None:
-        params = jax.tree.map(lambda x: jnp.broadcast_to(x, (episodes, *x.shape)), env.default_params())
-    else:
-        params = jax.vmap(params_fn)(jax.random.split(k_params, episodes))
-    reset = jax.vmap(lambda k, p, i: env.reset_to(k, p, bank.get(i)))
-    state, ts = reset(jax.random.split(k_reset, episodes), params, index)
 
-    def cond(carry):
-        return ~jnp.all(carry[0].done)
+    policy: Callable[[Any, jax.Array, Observation], jnp.ndarray]
+    seeds: int
+    policy_params: Any = None
+    talents: jnp.ndarray | None = None
+    params_fn: Callable[[jax.Array], EnvParams] | None = None
+
+
+def play(
+    env: SwarmEnv, bank: BankGenerator, entrants: Sequence[Entrant], keys: Sequence[jax.Array], episodes: int
+) -> list[dict]:
+    """Every seed of every entrant, ``episodes`` episodes each (episode ``i`` on bank scenario
+    ``i mod S``), as one batch in one ``lax.while_loop`` until every episode has ended.
+
+    One batch compiles the simulator once for any mix of policies; each policy acts on its own
+    slice of the batch. Seed ``s`` of an entrant plays exactly what a lone :func:`rollout` of its
+    ``keys[s]`` plays.
+
+    Args:
+        keys: ``[seeds]`` PRNG keys of each entrant.
+
+    Returns:
+        One dict per entrant of ``[seeds, episodes]`` arrays: ``success``, ``reward``,
+        ``survival``, ``time_s``, ``decisions``.
+    """
+    split3 = jax.vmap(lambda k: jax.random.split(k, 3))
+    per_episode = jax.vmap(lambda k: jax.random.split(k, episodes))
+    index = jnp.arange(episodes) % bank.num_scenarios
+    parts, act_keys = [], []
+    for entrant, k in zip(entrants, keys):
+        k_reset, k_params, k_act = jnp.moveaxis(split3(k), 1, 0)
+        if entrant.params_fn is not None:
+            params = jax.vmap(jax.vmap(entrant.params_fn))(per_episode(k_params))
+        else:
+            talents = env.default_params().talents if entrant.talents is None else entrant.talents
+            talents = jnp.broadcast_to(jnp.asarray(talents)[..., None, :], (entrant.seeds, episodes, 3))
+            params = env.default_params().replace(talents=talents)
+        parts.append((per_episode(k_reset), params))
+        act_keys.append(k_act)
+    flat = lambda tree: jax.tree.map(lambda x: x.reshape(-1, *x.shape[2:]), tree)  # noqa: E731
+    reset_keys, params = (jax.tree.map(lambda *xs: jnp.concatenate(xs), *[flat(p[i]) for p in parts]) for i in (0, 1))
+    scenario_index = jnp.tile(index, sum(e.seeds for e in entrants))
+    state, ts = jax.vmap(lambda k, p, i: env.reset_to(k, p, bank.get(i)))(reset_keys, params, scenario_index)
+    bounds = np.cumsum([0] + [e.seeds * episodes for e in entrants])
+
+    def act(obs: Observation, keys: list[jax.Array]) -> tuple[jnp.ndarray, list[jax.Array]]:
+        actions, next_keys = [], []
+        for entrant, k, lo, hi in zip(entrants, keys, bounds[:-1], bounds[1:]):
+            k, sub = jnp.moveaxis(jax.vmap(jax.random.split)(k), 1, 0)
+            mine = jax.tree.map(lambda x: x[lo:hi].reshape(entrant.seeds, episodes, *x.shape[1:]), obs)
+            one_seed = lambda pp, ks, os, f=entrant.policy: jax.vmap(lambda kk, o: f(pp, kk, o))(ks, os)  # noqa: E731
+            in_axes = (None if entrant.policy_params is None else 0, 0, 0)
+            chosen = jax.vmap(one_seed, in_axes=in_axes)(entrant.policy_params, per_episode(sub), mine)
+            actions.append(chosen.reshape(-1))
+            next_keys.append(k)
+        return jnp.concatenate(actions), next_keys
 
     def body(carry):
-        state, ts, key = carry
-        key, sub = jax.random.split(key)
-        action = jax.vmap(policy)(jax.random.split(sub, episodes), ts.observation)
+        state, ts, keys = carry
+        action, keys = act(ts.observation, keys)
         state, ts = jax.vmap(env.step)(state, action)
-        return state, ts, key
+        return state, ts, keys
 
-    state, _, _ = jax.lax.while_loop(cond, body, (state, ts, k_act))
-    return {
+    state, _, _ = jax.lax.while_loop(lambda c: ~jnp.all(c[0].done), body, (state, ts, act_keys))
+    out = {
         "success": state.search.rescued,
         "reward": jax.vmap(env.final_reward)(state),
         "survival": jax.vmap(env.survival)(state),
         "time_s": state.time,
         "decisions": state.steps,
+    }
+    return [
+        {name: v[lo:hi].reshape(e.seeds, episodes) for name, v in out.items()}
+        for e, lo, hi in zip(entrants, bounds[:-1], bounds[1:])
+    ]
+
+
+def rollout(env: SwarmEnv, policy: Policy, bank: BankGenerator, key: jax.Array, episodes: int, params_fn=None):
+    """Play ``episodes`` episodes of ``policy(key, obs) -> action``, episode ``i`` on bank scenario
+    ``i mod S``, to the end.
+
+    Returns a dict of per-episode arrays: ``success``, ``reward``, ``survival``, ``time_s``,
+    ``decisions``.
+    """
+    entrant = Entrant(lambda _pp, k, obs: policy(k, obs), seeds=1, params_fn=params_fn)
+    (out,) = play(env, bank, [entrant], [key[None]], episodes)
+    return jax.tree.map(lambda x: x[0], out)
+
+
+def evaluate_entrants(
+    env: SwarmEnv,
+    entrants: dict[str, Entrant],
+    *,
+    scenarios: ScenarioBank | BankGenerator,
+    episodes: int,
+    key: jax.Array,
+) -> dict[str, dict]:
+    """:func:`evaluate` of several policies in one compiled program: ``{name: result}``.
+
+    Every entrant's seeds get the keys ``jax.random.split(key, seeds)``, so the entrants meet the
+    same episodes and each result equals the entrant's own :func:`evaluate` with that key.
+    """
+    if episodes < 1 or any(e.seeds < 1 for e in entrants.values()):
+        raise SwarmjaxError(f"evaluate needs at least one episode and one seed per policy, got {episodes} episodes")
+    bank = scenarios.generator() if isinstance(scenarios, ScenarioBank) else scenarios
+    group = list(entrants.values())
+    keys = [jax.random.split(key, e.seeds) for e in group]
+
+    @jax.jit
+    def run(policy_params: list, keys: list) -> list[dict]:
+        traced = [dataclasses.replace(e, policy_params=p) for e, p in zip(group, policy_params)]
+        return play(env, bank, traced, keys, episodes)
+
+    outs = jax.tree.map(np.asarray, run([e.policy_params for e in group], keys))
+    return {
+        name: combine([{metric: v[s] for metric, v in out.items()} for s in range(entrant.seeds)])
+        for (name, entrant), out in zip(entrants.items(), outs)
     }
 
 
@@ -114,9 +213,8 @@ def evaluate(
     """
     if episodes < 1 or seeds < 1:
         raise SwarmjaxError(f"evaluate needs at least one episode and one seed, got {episodes} and {seeds}")
-    bank = scenarios.generator() if isinstance(scenarios, ScenarioBank) else scenarios
-    run = jax.jit(lambda k: rollout(env, policy, bank, k, episodes, params_fn))
-    return combine([jax.tree.map(np.asarray, run(k)) for k in jax.random.split(key, seeds)])
+    entrant = Entrant(lambda _pp, k, obs: policy(k, obs), seeds=seeds, params_fn=params_fn)
+    return evaluate_entrants(env, {"policy": entrant}, scenarios=scenarios, episodes=episodes, key=key)["policy"]
 
 
 def combine(outs: list[dict[str, np.ndarray]]) -> dict:

@@ -14,10 +14,30 @@ import jax.numpy as jnp
 import numpy as np
 
 from swarmjax.env.env import SwarmEnv
-from swarmjax.env.types import TALENT_NAMES, EnvParams
+from swarmjax.env.types import TALENT_NAMES
 from swarmjax.scenario.generator import BankGenerator
-from swarmjax.study.evaluate import combine, rollout
+from swarmjax.study.evaluate import Entrant, evaluate_entrants
 from swarmjax.train.run import greedy_action, load_run
+
+
+def run_entrant(run_dir: str | Path) -> tuple[Entrant, dict]:
+    """A finished run as an :class:`Entrant` (every seed, deterministic actions, its talents),
+    and its ``talents.json``."""
+    network, params, talents, chosen = load_run(run_dir)
+    entrant = Entrant(
+        lambda p, _key, obs: greedy_action(network, p, obs),
+        seeds=talents.shape[0],
+        policy_params=params,
+        talents=jnp.asarray(talents),
+    )
+    return entrant, chosen
+
+
+def run_result(result: dict, entrant: Entrant, chosen: dict) -> dict:
+    """An evaluation result with the talents each seed flew with and the run's mode."""
+    talents = np.asarray(entrant.talents)
+    flown = [{n: float(t[i]) for i, n in enumerate(TALENT_NAMES)} for t in talents]
+    return dict(result, talents=flown, mode=chosen.get("mode"))
 
 
 def evaluate_run(
@@ -28,15 +48,6 @@ def evaluate_run(
     Returns the SPEC section 7 evaluation keys pooled over seeds, ``ci95`` over the seeds' means,
     ``per_seed`` metrics, and the ``talents`` each seed flew with.
     """
-    network, params, talents, chosen = load_run(run_dir)
-    seeds = talents.shape[0]
-
-    def one_seed(p, t, k):
-        policy = lambda _key, obs: greedy_action(network, p, obs)  # noqa: E731
-        return rollout(env, policy, bank, k, episodes, lambda _key: EnvParams(talents=t))
-
-    outs = jax.tree.map(np.asarray, jax.jit(jax.vmap(one_seed))(params, jnp.asarray(talents), jax.random.split(key, seeds)))
-    result = combine([jax.tree.map(lambda a: a[s], outs) for s in range(seeds)])
-    result["talents"] = [{n: float(t[i]) for i, n in enumerate(TALENT_NAMES)} for t in talents]
-    result["mode"] = chosen.get("mode")
-    return result
+    entrant, chosen = run_entrant(run_dir)
+    result = evaluate_entrants(env, {"run": entrant}, scenarios=bank, episodes=episodes, key=key)["run"]
+    return run_result(result, entrant, chosen)
