@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from swarmjax._compile import cpu_tuned_jit
 from swarmjax.design import nsga2
 from swarmjax.design.hypervolume import hypervolume
 from swarmjax.design.problems import PROBLEMS
@@ -84,12 +85,12 @@ def test_constrained_problem_reaches_a_feasible_front():
 
 
 def test_repeated_calls_compile_once(zdt1_result):
-    before = nsga2._runner()._cache_size()
+    before = nsga2._run_jit._jitted()._cache_size()
     again = [_solve(PROBLEMS["zdt1"], seed=s, history=True) for s in (1, 2)]
     p = PROBLEMS["zdt1"]
     typed = nsga2.minimize(p.fn, p.lower, p.upper, key=jax.random.key(1), pop_size=POP, n_gen=GENS, n_runs=RUNS,
                            history=True)
-    assert nsga2._runner()._cache_size() == before
+    assert nsga2._run_jit._jitted()._cache_size() == before
     assert not np.allclose(again[0].x, again[1].x)  # different keys, different runs
     np.testing.assert_array_equal(typed.x, again[0].x)  # a typed key is the raw key it wraps
 
@@ -97,12 +98,12 @@ def test_repeated_calls_compile_once(zdt1_result):
 def test_an_unknown_compiler_option_falls_back_to_plain_compilation(monkeypatch):
     if jax.default_backend() != "cpu":
         pytest.skip("the compiler options are for the CPU backend")
-    bogus = jax.jit(nsga2._run, static_argnames=nsga2._STATIC, compiler_options={"xla_no_such_option": True})
-    monkeypatch.setitem(nsga2._run_jits, "cpu", bogus)
+    bogus = cpu_tuned_jit(nsga2._run, {"xla_no_such_option": True}, static_argnames=nsga2._STATIC)
+    monkeypatch.setattr(nsga2, "_run_jit", bogus)
     p = PROBLEMS["bnh"]
     r = nsga2.minimize(p.fn, p.lower, p.upper, key=jax.random.PRNGKey(0), pop_size=8, n_gen=3,
                        constraints=p.constraints)
-    assert r.f.shape == (1, 8, 2) and nsga2._run_jits["cpu"] is nsga2._run_jits["other"]
+    assert r.f.shape == (1, 8, 2) and bogus._tuned is None  # compiled without the option, and stays so
 
 
 def test_bad_bounds_and_sizes_are_user_errors():

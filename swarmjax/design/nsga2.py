@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from swarmjax._compile import cpu_tuned_jit
 from swarmjax._threefry import threefry2x32, unit_float
 from swarmjax.design._rng import uniforms
 from swarmjax.errors import SwarmjaxError
@@ -600,24 +601,7 @@ _STATIC = ("fn", "constraints", "pop_size", "n_gen", "n_runs", "history")
 # root uses them), and LLVM optimisation level 2 instead of 3 saves another 10 to 30 % of compile time
 # for 2 to 30 % more run time. The options apply to this one program, nothing else in the process.
 _CPU_OPTIONS = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 2}
-_run_jits = {"cpu": jax.jit(_run, static_argnames=_STATIC, compiler_options=_CPU_OPTIONS),
-             "other": jax.jit(_run, static_argnames=_STATIC)}
-
-
-def _runner():
-    """The jitted :func:`_run` for the default backend (CPU gets :data:`_CPU_OPTIONS`)."""
-    return _run_jits["cpu" if jax.default_backend() == "cpu" else "other"]
-
-
-def _call_run(*args, **kwargs):
-    runner = _runner()
-    try:
-        return runner(*args, **kwargs)
-    except Exception as err:  # an XLA that no longer knows the option: compile without it from now on
-        if runner is _run_jits["cpu"] and "compile option" in str(err):
-            _run_jits["cpu"] = _run_jits["other"]
-            return _run_jits["other"](*args, **kwargs)
-        raise
+_run_jit = cpu_tuned_jit(_run, _CPU_OPTIONS, static_argnames=_STATIC)
 
 
 def minimize(
@@ -662,7 +646,7 @@ def minimize(
     key = jax.random.key_data(key) if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else jnp.asarray(key)
     if key.shape != (2,) or key.dtype != jnp.uint32:
         raise SwarmjaxError(f"need a single Threefry PRNG key (jax.random.key or PRNGKey), got {key.dtype}{key.shape}")
-    x, f, feasible, trace = _call_run(
+    x, f, feasible, trace = _run_jit(
         key, params, fn=fn, constraints=constraints, pop_size=pop_size, n_gen=n_gen, n_runs=n_runs, history=history
     )
     return Result(x=x, f=f, feasible=feasible, history=History(*trace) if history else None)

@@ -2,7 +2,7 @@
 
 A bank file (``.npz``) holds the stacked :data:`~swarmjax.scenario.types.SPEC_FIELDS` of ``S``
 scenarios, one-line descriptions and the fingerprint of the map it was built for; routes are
-recomputed (one batched Floyd-Warshall) when it is loaded. The package ships
+recomputed (Floyd-Warshall, eight scenarios at a time) when it is loaded. The package ships
 ``banks/train.npz`` (30 scenarios, one depot) and ``banks/test.npz`` (40 handcrafted, harder ones)
 for the embedded map, written by ``scripts/build_banks.py``. For any other map,
 :func:`scenario_bank` draws banks of the same sizes deterministically from fixed seeds.
@@ -27,6 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from swarmjax._compile import cpu_tuned_jit
 from swarmjax.env.config import EnvConfig
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path
@@ -49,8 +50,12 @@ SPLITS = {"train": (30, 1_000), "test": (40, 2_000)}
 MAX_TRAIN_SCENARIOS = SPLITS["test"][1] - SPLITS["train"][1]
 
 # Compiled once per process (and per shapes / static config), shared by every bank built.
-_attach_all = jax.jit(jax.vmap(attach_routes, in_axes=(None, 0)))
-_draw_all = jax.jit(jax.vmap(sample_scenario, in_axes=(0, None, None, None, None)), static_argnums=(2, 3))
+# Routing a whole bank as one batch streams every scenario's distance matrices through memory on
+# each of the N relaxations; eight scenarios at a time stay in cache (1,000 scenarios of the embedded
+# map: 10 s -> 5.5 s on a 2-core CPU), with the same routes.
+_attach_all = jax.jit(lambda city, scenarios: jax.lax.map(lambda s: attach_routes(city, s), scenarios, batch_size=8))
+# The sampler runs once per bank, so its compilation is what costs (4.1 s against 6.0 s on a CPU).
+_draw_all = cpu_tuned_jit(jax.vmap(sample_scenario, in_axes=(0, None, None, None, None)), static_argnums=(2, 3))
 
 _DTYPES = {
     "depot": np.int32,
@@ -168,7 +173,7 @@ def validate_arrays(arrays: dict[str, np.ndarray], city: CityMap, config: EnvCon
 
 
 def _with_routes(city: CityMap, arrays: dict[str, np.ndarray]) -> Scenario:
-    """Stacked :class:`Scenario` with routes from validated spec arrays (one batched Floyd-Warshall)."""
+    """Stacked :class:`Scenario` with routes from validated spec arrays."""
     s, n, b = arrays["goal"].shape[0], city.n_max, arrays["bld"].shape[1]
     stacked = Scenario(
         **{k: jnp.asarray(v) for k, v in arrays.items()},

@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from swarmjax._compile import cpu_tuned_jit
 from swarmjax.env.env import SwarmEnv
 from swarmjax.env.types import EnvParams, Observation
 from swarmjax.errors import SwarmjaxError
@@ -150,7 +151,7 @@ def evaluate_entrants(
     group = list(entrants.values())
     keys = [jax.random.split(key, e.seeds) for e in group]
 
-    @jax.jit
+    @cpu_tuned_jit
     def run(policy_params: list, keys: list) -> list[dict]:
         traced = [dataclasses.replace(e, policy_params=p) for e, p in zip(group, policy_params)]
         return play(env, bank, traced, keys, episodes)

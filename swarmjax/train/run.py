@@ -26,6 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
+from swarmjax._compile import cpu_tuned_jit
 from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
@@ -136,8 +137,8 @@ class Compiled:
         self.seeds = seeds
         if devices == 1:
             self.trainer = make_trainer(config, env, **talents)
-            self.init = jax.jit(jax.vmap(self.trainer.init))
-            self.chunk = jax.jit(over_seeds(lambda s: self.trainer.update_chunk(s, chunk)))
+            self.init = cpu_tuned_jit(jax.vmap(self.trainer.init))
+            self.chunk = cpu_tuned_jit(over_seeds(lambda s: self.trainer.update_chunk(s, chunk)))
             return
         self.trainer = make_trainer(config, env, num_envs=config.num_envs // devices, axis_name=DATA_AXIS, **talents)
         mesh = Mesh(np.asarray(available[:devices]), (DATA_AXIS,))
@@ -150,9 +151,9 @@ class Compiled:
         # The simulator's tick loop mixes per-device keys with constants built inside the mapped
         # function, which shard_map's replication check rejects although the result is per device.
         shard = functools.partial(jax.shard_map, mesh=mesh, check_vma=False)
-        self.init = jax.jit(shard(jax.vmap(self.trainer.init), in_specs=replicated, out_specs=spec))
+        self.init = cpu_tuned_jit(shard(jax.vmap(self.trainer.init), in_specs=replicated, out_specs=spec))
         chunk_fn = over_seeds(lambda s: self.trainer.update_chunk(s, chunk))
-        self.chunk = jax.jit(shard(chunk_fn, in_specs=(spec,), out_specs=(spec, replicated)))
+        self.chunk = cpu_tuned_jit(shard(chunk_fn, in_specs=(spec,), out_specs=(spec, replicated)))
 
     def keys(self, seed: int) -> jax.Array:
         return jax.random.split(jax.random.PRNGKey(seed), self.seeds)

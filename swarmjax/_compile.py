@@ -1,0 +1,53 @@
+"""XLA options for swarmjax's big programs on a CPU, where compiling them is a large share of a run.
+
+XLA's CPU backend optimises the code it generates at LLVM level 3 by default. For the training and
+evaluation programs, level 2 compiles faster and runs no slower. Measured on a 2-core AMD EPYC with
+jax 0.10, quick preset, 3 seeds on 2 host devices, the two levels alternated in fresh processes:
+
+- training init: 23.5-24.7 s -> 17.7-19.1 s to compile;
+- one update chunk: no consistent difference (33.7 against 30.9 s once, 35.6-35.9 s both twice);
+- an update: 3.74-3.76 s at level 2 against 3.78-3.84 s at level 3.
+
+The options apply to the programs built with :func:`cpu_tuned_jit`, never to the rest of a process.
+Other backends compile without them. An XLA that no longer knows an option compiles without it from
+then on.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import jax
+
+#: What the training and evaluation programs compile with on a CPU.
+FAST_COMPILE = {"xla_backend_optimization_level": 2}
+
+
+class cpu_tuned_jit:  # noqa: N801 - used like the jax.jit it wraps
+    """``jax.jit(fn, **jit_kwargs)``, compiled with ``cpu_options`` when the default backend is the
+    CPU. The backend is looked up at the first call, so building one never starts JAX."""
+
+    def __init__(self, fn: Callable, cpu_options: dict[str, Any] = FAST_COMPILE, **jit_kwargs: Any):
+        self._plain = jax.jit(fn, **jit_kwargs)
+        self._tuned: Callable | None = jax.jit(fn, compiler_options=cpu_options, **jit_kwargs)
+
+    def _jitted(self, *args: Any, **kwargs: Any) -> Callable:
+        # Inside another trace (jax.eval_shape, an outer jit) nothing compiles on its own, and JAX
+        # refuses compiler options there.
+        traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((args, kwargs)))
+        tuned = self._tuned is not None and not traced and jax.default_backend() == "cpu"
+        return self._tuned if tuned else self._plain
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        jitted = self._jitted(*args, **kwargs)
+        try:
+            return jitted(*args, **kwargs)
+        except Exception as err:
+            if jitted is not self._tuned or "compile option" not in str(err):
+                raise
+            self._tuned = None
+            return self._plain(*args, **kwargs)
+
+    def lower(self, *args: Any, **kwargs: Any) -> Any:
+        """The program lowered for the default backend (``.compile()`` it), options included."""
+        return self._jitted(*args, **kwargs).lower(*args, **kwargs)
