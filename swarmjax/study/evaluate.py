@@ -71,19 +71,24 @@ def play(
     split3 = jax.vmap(lambda k: jax.random.split(k, 3))
     per_episode = jax.vmap(lambda k: jax.random.split(k, episodes))
     index = jnp.arange(episodes) % bank.num_scenarios
-    parts, act_keys = [], []
+    reset_keys, params, act_keys = [], [], []
     for entrant, k in zip(entrants, keys):
         k_reset, k_params, k_act = jnp.moveaxis(split3(k), 1, 0)
         if entrant.params_fn is not None:
-            params = jax.vmap(jax.vmap(entrant.params_fn))(per_episode(k_params))
+            drawn = jax.vmap(jax.vmap(entrant.params_fn))(per_episode(k_params))
         else:
             talents = env.default_params().talents if entrant.talents is None else entrant.talents
             talents = jnp.broadcast_to(jnp.asarray(talents)[..., None, :], (entrant.seeds, episodes, 3))
-            params = env.default_params().replace(talents=talents)
-        parts.append((per_episode(k_reset), params))
+            drawn = EnvParams(talents=talents)
+        reset_keys.append(per_episode(k_reset))
+        params.append(drawn)
         act_keys.append(k_act)
-    flat = lambda tree: jax.tree.map(lambda x: x.reshape(-1, *x.shape[2:]), tree)  # noqa: E731
-    reset_keys, params = (jax.tree.map(lambda *xs: jnp.concatenate(xs), *[flat(p[i]) for p in parts]) for i in (0, 1))
+
+    def flat(trees: list) -> Any:
+        return jax.tree.map(lambda *xs: jnp.concatenate([x.reshape(-1, *x.shape[2:]) for x in xs]), *trees)
+
+    # One flat batch: entrant by entrant, seed by seed, episode by episode.
+    reset_keys, params = flat(reset_keys), flat(params)
     scenario_index = jnp.tile(index, sum(e.seeds for e in entrants))
     state, ts = jax.vmap(lambda k, p, i: env.reset_to(k, p, bank.get(i)))(reset_keys, params, scenario_index)
     bounds = np.cumsum([0] + [e.seeds * episodes for e in entrants])
@@ -145,8 +150,11 @@ def evaluate_entrants(
     Every entrant's seeds get the keys ``jax.random.split(key, seeds)``, so the entrants meet the
     same episodes and each result equals the entrant's own :func:`evaluate` with that key.
     """
-    if episodes < 1 or any(e.seeds < 1 for e in entrants.values()):
-        raise SwarmjaxError(f"evaluate needs at least one episode and one seed per policy, got {episodes} episodes")
+    seeds = {name: e.seeds for name, e in entrants.items()}
+    if episodes < 1 or min(seeds.values(), default=0) < 1:
+        raise SwarmjaxError(
+            f"evaluate needs at least one episode and one seed per policy, got {episodes} episodes and seeds {seeds}"
+        )
     bank = scenarios.generator() if isinstance(scenarios, ScenarioBank) else scenarios
     group = list(entrants.values())
     keys = [jax.random.split(key, e.seeds) for e in group]
