@@ -72,11 +72,16 @@ def test_shapes(model):
     logits, value, talents = apply(params, obs, jnp.zeros(E, bool))
     assert logits.shape == (E, 3 * B) and value.shape == (E,)
     assert talents.mean.shape == (2,) and talents.log_std.shape == (2,)
-    fixed = ActorCritic(width=16, moments=2, hops=2, heads=2, codesign=False)
-    # Shapes only: tracing is enough, compiling a second network would cost seconds.
-    fixed_params = jax.eval_shape(fixed.init, jax.random.PRNGKey(1), obs, jnp.zeros(E, bool))
-    assert "talent_head" not in fixed_params["params"]
-    assert jax.eval_shape(fixed.apply, fixed_params, obs, jnp.zeros(E, bool))[2] is None
+
+
+def test_only_the_critic_sees_whether_talents_are_undecided(model):
+    net, params, apply, obs = model
+    logits, value, _ = apply(params, obs, jnp.zeros(E, bool))
+    undecided = jnp.arange(E) % 2 == 0
+    logits_u, value_u, _ = apply(params, obs, undecided)
+    np.testing.assert_array_equal(logits_u, logits)
+    np.testing.assert_array_equal(value_u[~undecided], value[~undecided])
+    assert not np.allclose(value_u[undecided], value[undecided])  # the learned embedding, not the talents
 
 
 def test_masked_actions_have_zero_probability(model):

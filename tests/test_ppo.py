@@ -198,6 +198,33 @@ def test_policy_and_talent_head_learn(toy):
     assert bool(jnp.all(jnp.isfinite(jnp.asarray(jax.tree.leaves(state.params)[0]))))
 
 
+def test_one_program_trains_both_modes_and_a_fixed_design_as_a_fixed_only_trainer_does(toy):
+    # The mode is an input of the program (TrainState.codesign): a study's two trainings compile
+    # once. A fixed design trained through it flies only its design and never moves the talent
+    # head, exactly as a trainer without a decoder in its program trains it.
+    trainer, init, _ = toy
+    design = jnp.array([0.6, 20.0, 9_000.0])
+    chunk = jax.jit(lambda s: trainer.update_chunk(s, 2))
+    CountingEnv.traces = 0
+    codesign, _ = chunk(init(jax.random.PRNGKey(4)))
+    start = init(jax.random.PRNGKey(4), design, False)
+    fixed, metrics = chunk(start)
+    assert CountingEnv.traces == 1
+    assert bool(codesign.codesign) and not bool(fixed.codesign)
+    np.testing.assert_array_equal(fixed.runner.env_state.talents, np.broadcast_to(design, (TINY.num_envs, 3)))
+    np.testing.assert_array_equal(metrics["talents"], np.broadcast_to(design, (2, 3)))
+    np.testing.assert_array_equal(metrics["talent_std"], 0.0)
+    for name in ("talent_head", "undecided_talents"):
+        for a, b in zip(jax.tree.leaves(start.params["params"][name]), jax.tree.leaves(fixed.params["params"][name])):
+            np.testing.assert_array_equal(a, b)
+
+    fixed_only = make_trainer(TINY.replace(mode="fixed"), ToyEnv(), fixed_talents=design)
+    alone, alone_metrics = jax.jit(lambda k: fixed_only.update_chunk(fixed_only.init(k), 2))(jax.random.PRNGKey(4))
+    for a, b in zip(jax.tree.leaves(fixed.params), jax.tree.leaves(alone.params)):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(metrics["return"], alone_metrics["return"], rtol=1e-5, atol=1e-6)
+
+
 # --------------------------------------------------------------------------- two devices
 
 

@@ -32,8 +32,8 @@ def add_arguments(parser) -> None:
 def _swarmjax_rate(config, env, talents, updates: int, devices: int = 1) -> tuple[float, Any]:
     from swarmjax.train.run import Compiled
 
-    compiled = Compiled(config, env, seeds=1, devices=devices, chunk=updates, talents=talents)
-    state = block(compiled.init(compiled.keys(0)))
+    compiled = Compiled(config, env, seeds=1, devices=devices, chunk=updates, decode=talents["decode"])
+    state = block(compiled.start(0, codesign=config.codesign, design=talents["fixed_talents"]))
     state, _ = block(compiled.chunk(state))  # compiles, and gets the environments going
     t0 = time.perf_counter()
     state, _ = block(compiled.chunk(state))

@@ -14,10 +14,13 @@ Choices beyond the paper (see ``docs/training.md``):
 * The mission vector (remaining time and platoons, paper Table I) has no slot in the paper's
   context; it joins the acting-platoon features, so the context stays ``6h``.
 * Actor and critic share the encoders (one forward pass per step instead of two).
-* The critic sees the talents at every step except an episode's first, where the talents are part
-  of the action being chosen: there it sees a learned "talents undecided" embedding instead. A
-  baseline that already knows the sampled talents would absorb their effect on the return and leave
-  the talent head without a learning signal.
+* The critic sees the talents at every step except an episode's first in co-design, where the
+  talents are part of the action being chosen: there it sees a learned "talents undecided"
+  embedding instead. A baseline that already knows the sampled talents would absorb their effect on
+  the return and leave the talent head without a learning signal.
+* The talent head is always there. The fixed-design baseline trains the same network with the head
+  switched off (its talents never chosen, so it never gets a gradient), which lets one compiled
+  training program serve both modes (:mod:`swarmjax.train.ppo`).
 """
 
 from __future__ import annotations
@@ -76,7 +79,6 @@ class ActorCritic(nn.Module):
         layers: GCAPCN capsule layers.
         heads: attention heads.
         clip: tanh clipping ``C`` of the logits.
-        codesign: with the talent head (``True``) or the fixed-design baseline without it.
         talent_init_log_std: initial log-std of the talent head.
         encoder: ``"gcapcn"`` (the paper) or ``"mlp"`` (ablation: no graph convolution).
         path_classes: 3 (choose the route class) or 1 (ablation: shortest routes only).
@@ -90,7 +92,6 @@ class ActorCritic(nn.Module):
     layers: int = 1
     heads: int = 8
     clip: float = 10.0
-    codesign: bool = True
     talent_init_log_std: float = math.log(0.3)
     encoder: str = "gcapcn"
     path_classes: int = NUM_PATH_CLASSES
@@ -124,23 +125,21 @@ class ActorCritic(nn.Module):
         )(self.width, self.heads, self.clip)
         self.value_hidden = nn.Dense(self.width)
         self.value_out = nn.Dense(1)
-        if self.codesign:
-            self.talent_head = TalentHead(init_log_std=self.talent_init_log_std)
-            self.undecided = self.param("undecided_talents", nn.initializers.zeros, (self.width,))
+        self.talent_head = TalentHead(init_log_std=self.talent_init_log_std)
+        self.undecided_talents = self.param("undecided_talents", nn.initializers.zeros, (self.width,))
 
-    def __call__(
-        self, obs: Observation, first: jnp.ndarray
-    ) -> tuple[jnp.ndarray, jnp.ndarray, TalentDistribution | None]:
+    def __call__(self, obs: Observation, undecided: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray, TalentDistribution]:
         """Evaluate the policy.
 
         Args:
             obs: an :class:`Observation` with any leading batch axes ``...``.
-            first: ``bool[...]`` whether each observation starts its episode.
+            undecided: ``bool[...]`` whether the talents are still being chosen at each
+                observation (an episode's first step in co-design; never for a fixed design).
 
         Returns:
             ``(logits, value, talents)``: ``f32[..., 3B]`` logits with invalid actions at
             :data:`MASKED_LOGIT`, ``f32[...]`` values, and the (state-independent) talent
-            distribution, ``None`` in fixed mode.
+            distribution.
         """
         f_uav = self.uav_encoder(obs.uav, obs.uav_adj, obs.uav_mask)
         f_ugv = self.ugv_encoder(obs.ugv, obs.ugv_adj, obs.ugv_mask)
@@ -165,11 +164,7 @@ class ActorCritic(nn.Module):
             mask = restrict_to_shortest(mask, obs.buildings.shape[-2])
         logits = jnp.where(mask, logits, MASKED_LOGIT)
 
-        if self.codesign:
-            f_tal = jnp.where(first[..., None], self.undecided, f_tal)
-            talents = self.talent_head()
-        else:
-            talents = None
+        f_tal = jnp.where(undecided[..., None], self.undecided_talents, f_tal)
         critic_in = jnp.concatenate([*graphs, f_tal], -1)
         value = self.value_out(jnp.tanh(self.value_hidden(critic_in)))[..., 0]
-        return logits, value, talents
+        return logits, value, self.talent_head()

@@ -6,7 +6,7 @@ talents, intervals over training seeds):
 
 * ``codesign``: the full model (talent head, GCAPCN encoders, three path classes, derived
   building features);
-* ``fixed_talents``: no talent head; the fixed design's talents (the Pareto point with the
+* ``fixed_talents``: talent head off; the fixed design's talents (the Pareto point with the
   preset's ``fixed_range_m``) — what learning the talents buys;
 * ``mlp_encoder``: per-node MLPs instead of GCAPCN — what the graph convolution buys;
 * ``shortest_routes``: one path class (every order takes the shortest route) — what choosing

@@ -4,8 +4,9 @@ Stages, each in its own folder under ``DIR`` (see :mod:`swarmjax.study.stages`):
 
 1. ``pareto``: the talent Pareto front (NSGA-II on f_M, 6 x 120 x 40) and its model (step b);
 2. ``train_codesign``: talent-infused PPO, talents learned inside the Pareto bounds (step c);
-3. ``train_fixed``: the same PPO without the talent head, flying the Pareto point with a 5 km
-   range (the paper's sequential-design baseline, section 5.D), same budget;
+3. ``train_fixed``: the same PPO with the talent head off, flying the Pareto point with a 5 km
+   range (the paper's sequential-design baseline, section 5.D), same budget and the same compiled
+   program;
 4. ``finalize``: MDPSO morphologies for the learned and the fixed talents (step d);
 5. ``evaluate``: both policies, every training seed, on the 40-scenario test bank, plus the random
    and greedy baselines;
@@ -22,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from swarmjax.env.types import TALENT_NAMES
@@ -79,12 +79,6 @@ class StudyConfig:
         return preset(self.preset, **overrides)
 
 
-def _load_model(results: dict[str, Any]):
-    from swarmjax.design.pareto import load_pareto
-
-    return load_pareto(results["pareto"]["model"])
-
-
 def _stage_pareto(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     from swarmjax.design import pareto
 
@@ -108,19 +102,15 @@ def _stage_pareto(cfg: StudyConfig, folder: Path, results: dict) -> dict:
 
 
 def _train(cfg: StudyConfig, mode: str, folder: Path, results: dict) -> dict:
-    from swarmjax.design import pareto
-    from swarmjax.train.run import train_run
+    from swarmjax.train.run import talent_space, train_run
 
-    model = _load_model(results)
-    if mode == "codesign":
-        talents: dict[str, Any] = {"decode": functools.partial(pareto.decode, model)}
-    else:
-        fixed, _ = pareto.point_with_range(model, cfg.fixed_range_m, nearest=True)
-        talents = {"fixed_talents": jnp.asarray(fixed, jnp.float32)}
+    config = cfg.train_config(mode)
+    # Both trainings get the same decoder object and the fixed design, so they share one program.
+    talents = talent_space(config, results["pareto"]["model"])
     resume = (folder / "checkpoints").exists() and any((folder / "checkpoints").iterdir())
     learned = train_run(
         folder,
-        cfg.train_config(mode),
+        config,
         map_path=cfg.map_path,
         seeds=cfg.seeds,
         devices=cfg.devices,

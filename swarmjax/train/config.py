@@ -22,7 +22,7 @@ class TrainConfig:
     """PPO and network hyper-parameters.
 
     Attributes:
-        mode: ``"codesign"`` (talent head on) or ``"fixed"`` (the baseline design, no talent head).
+        mode: ``"codesign"`` (talent head on) or ``"fixed"`` (the baseline design, talent head off).
         total_steps: environment decisions per seed over the whole run (rounded down to whole updates).
         num_envs: parallel environments per seed (split over ``num_devices``).
         num_steps: rollout length per environment and update.

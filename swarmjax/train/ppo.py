@@ -15,6 +15,12 @@ passes it as the auto-reset's ``reset_params``; when an episode ends, the new ep
 that candidate and keeps it to its end. The candidate's log-density is recorded when it is drawn
 (under the parameters that drew it, which matters at an update boundary) and enters the hybrid
 log-probability of the new episode's first step only.
+
+One program for both modes. Whether the talent head chooses the talents (``codesign``) or every
+episode flies the state's ``design`` (``fixed``) is a traced flag of the :class:`TrainState`, not
+a branch of the program: the network always has the head, and in fixed mode nothing it computes
+reaches an environment, a log-probability or a loss, so its parameters get zero gradients and never
+move. A study that trains both modes (same hyper-parameters otherwise) compiles its training once.
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from swarmjax.env.types import EnvParams, Observation, TimeStep
+from swarmjax.env.types import EnvParams, Observation
 from swarmjax.policy import ActorCritic, categorical_log_prob, decode_sample, hybrid_entropy, hybrid_log_prob
 from swarmjax.policy.talent import TALENT_DIM, Decoder, TalentDistribution
 from swarmjax.train.config import TrainConfig
@@ -43,7 +49,8 @@ class Runner:
         obs: :class:`Observation` to act on.
         first: ``bool[E]`` ``obs`` starts its episode.
         talent_y: ``f32[E, 2]`` unclipped talent sample of each running episode.
-        talent_logp: ``f32[E]`` its log-density when it was drawn (0 in fixed mode).
+        talent_logp: ``f32[E]`` its log-density when it was drawn (0 in fixed mode, where the
+            sample is not flown).
     """
 
     env_state: Any
@@ -66,6 +73,8 @@ class TrainState:
         design: ``f32[3]`` the talents every episode flies with in ``fixed`` mode (traced, so
             one compiled program trains any design and ``vmap`` trains a population of them);
             unused in ``codesign`` mode.
+        codesign: ``bool[]`` the mode: the talent head chooses each episode's talents (``True``)
+            or every episode flies ``design`` (``False``).
     """
 
     params: Any
@@ -74,14 +83,19 @@ class TrainState:
     key: jax.Array
     update: jnp.ndarray
     design: jnp.ndarray
+    codesign: jnp.ndarray
 
 
 @struct.dataclass
 class Transition:
-    """One step of one environment in a rollout (stacked to ``[T, E, ...]``)."""
+    """One step of one environment in a rollout (stacked to ``[T, E, ...]``).
+
+    ``undecided`` marks the steps that chose their episode's talents (co-design, first steps);
+    ``logp`` is the hybrid log-probability of the step's action under the behaviour policy.
+    """
 
     obs: Observation
-    first: jnp.ndarray
+    undecided: jnp.ndarray
     action: jnp.ndarray
     talent_y: jnp.ndarray
     logp: jnp.ndarray
@@ -145,8 +159,9 @@ class Trainer:
     Attributes:
         config: the :class:`TrainConfig`.
         network: the :class:`ActorCritic`.
-        init: ``(key, design=None) -> TrainState``: fresh parameters and reset environments;
-            ``design`` (``f32[3]``, fixed mode) overrides the trainer's ``fixed_talents``.
+        init: ``(key, design=None, codesign=None) -> TrainState``: fresh parameters and reset
+            environments; ``design`` (``f32[3]``) overrides the trainer's ``fixed_talents`` and
+            ``codesign`` (``bool[]``, may be traced) the config's mode.
         update: ``TrainState -> (TrainState, metrics)``: one rollout and PPO update.
         talents_of: ``TrainState -> f32[3]`` the deterministic (testing-phase) talents.
     """
@@ -161,9 +176,11 @@ class Trainer:
         """``num_updates`` updates in one ``lax.scan``; metrics stacked on a leading axis."""
         return jax.lax.scan(lambda s, _: self.update(s), state, None, length=num_updates)
 
-    def train(self, key: jax.Array, design: jnp.ndarray | None = None) -> tuple[TrainState, dict]:
+    def train(
+        self, key: jax.Array, design: jnp.ndarray | None = None, codesign: jnp.ndarray | None = None
+    ) -> tuple[TrainState, dict]:
         """The whole run: ``init`` then every update (metrics ``[num_updates, ...]``)."""
-        return self.update_chunk(self.init(key, design), self.config.num_updates)
+        return self.update_chunk(self.init(key, design, codesign), self.config.num_updates)
 
 
 def make_network(config: TrainConfig) -> ActorCritic:
@@ -175,7 +192,6 @@ def make_network(config: TrainConfig) -> ActorCritic:
         layers=config.layers,
         heads=config.heads,
         clip=config.logit_clip,
-        codesign=config.codesign,
         talent_init_log_std=config.talent_init_log_std,
         encoder=config.encoder,
         path_classes=config.path_classes,
@@ -219,11 +235,13 @@ def make_trainer(
     """Build the pieces of a PPO run.
 
     Args:
-        config: hyper-parameters; ``config.mode`` picks the talent head or the fixed design.
+        config: hyper-parameters; ``config.mode`` is the mode ``init`` starts runs in by default.
         env: an auto-resetting environment (``swarmjax.env.AutoResetWrapper``): ``reset(key, params)``
             and ``step(state, action, reset_params) -> (state, TimeStep)`` on single environments.
-        decode: ``codesign`` mode: the Pareto decoder ``f32[..., 2] -> f32[..., 3]``.
-        fixed_talents: ``fixed`` mode: the design's talents ``f32[3]`` (the default of ``init``).
+        decode: the Pareto decoder ``f32[..., 2] -> f32[..., 3]``; needed to train in
+            ``codesign`` mode, and to start runs of either mode from one program (``init``'s
+            ``codesign`` argument). Without it the trainer trains fixed designs only.
+        fixed_talents: the design's talents ``f32[3]`` that ``fixed`` mode flies by default.
         num_envs: environments this program steps (default ``config.num_envs``; a device of a
             data-parallel run steps its share).
         axis_name: the mapped device axis to average gradients and metrics over, if any.
@@ -241,24 +259,26 @@ def make_trainer(
     optimizer = make_optimizer(config)
 
     def draw_talents(
-        dist: TalentDistribution | None, design: jnp.ndarray, key: jax.Array
+        dist: TalentDistribution, codesign: jnp.ndarray, design: jnp.ndarray, key: jax.Array
     ) -> tuple[jnp.ndarray, jnp.ndarray, EnvParams]:
         """Candidate talents for every environment's next episode: ``(y [E,2], logp [E], params)``."""
-        if dist is None:
-            y = jnp.zeros((n_env, TALENT_DIM))
-            return y, jnp.zeros(n_env), EnvParams(talents=jnp.broadcast_to(design, (n_env, 3)))
         y = dist.sample(key, (n_env,))
-        return y, dist.log_prob(y), EnvParams(talents=decode_sample(decode, y))
+        logp = jnp.where(codesign, dist.log_prob(y), 0.0)
+        talents = design if decode is None else jnp.where(codesign, decode_sample(decode, y), design)
+        return y, logp, EnvParams(talents=jnp.broadcast_to(talents, (n_env, 3)))
 
-    def talent_head(params: Any) -> TalentDistribution | None:
-        return network.apply(params, method=lambda m: m.talent_head()) if config.codesign else None
+    def talent_head(params: Any) -> TalentDistribution:
+        return network.apply(params, method=lambda m: m.talent_head())
 
     def talents_of(state: TrainState) -> jnp.ndarray:
-        if not config.codesign:
+        if decode is None:
             return state.design
-        return decode(talent_head(state.params).mode())
+        return jnp.where(state.codesign, decode(talent_head(state.params).mode()), state.design)
 
-    def init(key: jax.Array, design: jnp.ndarray | None = None) -> TrainState:
+    def init(key: jax.Array, design: jnp.ndarray | None = None, codesign: jnp.ndarray | None = None) -> TrainState:
+        if codesign is not None and decode is None:
+            raise ValueError("choosing the mode at init needs the Pareto decoder `decode`")
+        codesign = jnp.asarray(config.codesign if codesign is None else codesign, bool)
         if not config.codesign and design is None and fixed_talents is None:
             raise ValueError("fixed mode needs `fixed_talents` or a `design` to init with")
         design = default_design if design is None else jnp.asarray(design, jnp.float32)
@@ -272,25 +292,26 @@ def make_trainer(
         shapes = jax.eval_shape(jax.vmap(env.reset), env_keys, EnvParams(talents=jnp.zeros((n_env, 3))))[1].observation
         first = jnp.ones(n_env, bool)
         params = network.init(k_net, jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes), first)
-        y, logp, env_params = draw_talents(talent_head(params), design, k_tal)
+        y, logp, env_params = draw_talents(talent_head(params), codesign, design, k_tal)
         env_state, ts = jax.vmap(env.reset)(env_keys, env_params)
         runner = Runner(env_state, ts.observation, first, y, logp)
-        return TrainState(params, optimizer.init(params), runner, key, jnp.zeros((), jnp.int32), design)
+        return TrainState(params, optimizer.init(params), runner, key, jnp.zeros((), jnp.int32), design, codesign)
 
-    def rollout(params: Any, design: jnp.ndarray, runner: Runner, key: jax.Array) -> tuple[Runner, Transition]:
+    def rollout(state: TrainState, key: jax.Array) -> tuple[Runner, Transition]:
         def step(r: Runner, k: jax.Array) -> tuple[Runner, Transition]:
             k_act, k_tal = jax.random.split(k)
-            logits, value, dist = network.apply(params, r.obs, r.first)
+            undecided = r.first & state.codesign
+            logits, value, dist = network.apply(state.params, r.obs, undecided)
             action = jax.random.categorical(k_act, logits)
-            next_y, next_logp, reset_params = draw_talents(dist, design, k_tal)
+            next_y, next_logp, reset_params = draw_talents(dist, state.codesign, state.design, k_tal)
             env_state, ts = jax.vmap(env.step)(r.env_state, action, reset_params)
             last = ts.last()
             transition = Transition(
                 obs=r.obs,
-                first=r.first,
+                undecided=undecided,
                 action=action,
                 talent_y=r.talent_y,
-                logp=categorical_log_prob(logits, action) + jnp.where(r.first, r.talent_logp, 0.0),
+                logp=categorical_log_prob(logits, action) + jnp.where(undecided, r.talent_logp, 0.0),
                 value=value,
                 reward=ts.reward,
                 # With auto-reset, the observation after a last step belongs to the next episode:
@@ -303,19 +324,19 @@ def make_trainer(
             r = Runner(env_state, ts.observation, last, keep(next_y, r.talent_y), keep(next_logp, r.talent_logp))
             return r, transition
 
-        return jax.lax.scan(step, runner, jax.random.split(key, config.num_steps))
+        return jax.lax.scan(step, state.runner, jax.random.split(key, config.num_steps))
 
     def loss_fn(params: Any, batch: Batch) -> tuple[jnp.ndarray, dict]:
         tr = batch.transition
-        logits, value, dist = network.apply(params, tr.obs, tr.first)
-        logp = hybrid_log_prob(logits, tr.action, dist, tr.talent_y, tr.first)
+        logits, value, dist = network.apply(params, tr.obs, tr.undecided)
+        logp = hybrid_log_prob(logits, tr.action, dist, tr.talent_y, tr.undecided)
         ratio = jnp.exp(logp - tr.logp)
         adv = (batch.advantage - batch.advantage.mean()) / (batch.advantage.std() + 1e-8)
         clipped = jnp.clip(ratio, 1.0 - config.clip_eps, 1.0 + config.clip_eps)
         policy_loss = -jnp.minimum(ratio * adv, clipped * adv).mean()
         value_clipped = tr.value + jnp.clip(value - tr.value, -config.clip_eps, config.clip_eps)
         value_loss = 0.5 * jnp.maximum((value - batch.target) ** 2, (value_clipped - batch.target) ** 2).mean()
-        entropy = hybrid_entropy(logits, dist, tr.first).mean()
+        entropy = hybrid_entropy(logits, dist, tr.undecided).mean()
         loss = policy_loss + config.vf_coef * value_loss - config.ent_coef * entropy
         stats = {
             "policy_loss": policy_loss,
@@ -344,8 +365,8 @@ def make_trainer(
         if axis_name is not None:
             # Parameters stay replicated (same key, same averaged gradients); environments differ.
             k_roll = jax.random.fold_in(k_roll, jax.lax.axis_index(axis_name))
-        runner, traj = rollout(state.params, state.design, state.runner, k_roll)
-        last_value = network.apply(state.params, runner.obs, runner.first)[1]
+        runner, traj = rollout(state, k_roll)
+        last_value = network.apply(state.params, runner.obs, runner.first & state.codesign)[1]
         advantage, target = gae(traj.reward, traj.value, last_value, traj.cont, config.gamma, config.gae_lambda)
         flat = jax.tree.map(lambda x: x.reshape(-1, *x.shape[2:]), Batch(traj, advantage, target))
         epoch_keys = jax.random.split(k_epochs, config.update_epochs)
@@ -355,7 +376,7 @@ def make_trainer(
         metrics = {name: value.mean() for name, value in stats.items()}
         if axis_name is not None:
             metrics = jax.lax.pmean(metrics, axis_name)
-        new_state = TrainState(params, opt_state, runner, key, state.update + 1, state.design)
+        new_state = state.replace(params=params, opt_state=opt_state, runner=runner, key=key, update=state.update + 1)
         metrics.update(episode_metrics(traj, new_state))
         return new_state, metrics
 
@@ -368,13 +389,14 @@ def make_trainer(
         metrics = {name: _mean_over(traj.extras[name].astype(jnp.float32), last, axis_name) for name in EPISODE_EXTRAS}
         metrics["episodes"] = episodes
         metrics["talents"] = talents_of(state)
-        if config.codesign:
-            sampled = decode_sample(decode, traj.talent_y)  # [T, E, 3]
-            metrics["episode_talents"] = _mean_over(jnp.moveaxis(sampled, -1, 0), last, axis_name)
-            metrics["talent_std"] = jnp.exp(talent_head(state.params).log_std)
-        else:
+        if decode is None:
             metrics["episode_talents"] = metrics["talents"]
             metrics["talent_std"] = jnp.zeros(TALENT_DIM)
+            return metrics
+        sampled = decode_sample(decode, traj.talent_y)  # [T, E, 3]
+        flown = _mean_over(jnp.moveaxis(sampled, -1, 0), last, axis_name)
+        metrics["episode_talents"] = jnp.where(state.codesign, flown, metrics["talents"])
+        metrics["talent_std"] = jnp.where(state.codesign, jnp.exp(talent_head(state.params).log_std), 0.0)
         return metrics
 
     return Trainer(config=config, network=network, init=init, update=update, talents_of=talents_of)
@@ -389,6 +411,6 @@ def make_train(config: TrainConfig, env: Any, **kwargs: Any) -> Callable[[jax.Ar
 
     Keyword arguments go to :func:`make_trainer` (``decode`` or ``fixed_talents``). ``jax.jit`` it,
     and ``jax.vmap`` it over keys for several seeds (and, in fixed mode, over a second argument
-    ``design f32[3]`` for a population of designs).
+    ``design f32[3]`` for a population of designs; a third, ``codesign bool[]``, picks the mode).
     """
     return make_trainer(config, env, **kwargs).train

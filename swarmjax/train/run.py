@@ -32,7 +32,8 @@ from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import write_json
 from swarmjax.train.checkpoint import CheckpointStore
-from swarmjax.train.config import TrainConfig
+from swarmjax.policy.talent import Decoder
+from swarmjax.train.config import MODES, TrainConfig
 from swarmjax.train.curves import plot_curves
 from swarmjax.train.ppo import Trainer, TrainState, make_network, make_trainer
 from swarmjax.train.progress import MetricsLog, ProgressBar, metric_rows, read_rows
@@ -76,15 +77,26 @@ def training_env(config: TrainConfig, map_path: str | None) -> AutoResetWrapper:
     return build_env(map_path, fresh_victims=config.fresh_victims, train_scenarios=config.train_scenarios)
 
 
-def talent_space(config: TrainConfig) -> dict[str, Any]:
-    """``make_trainer`` keywords for the config's mode: the Pareto decoder, or the fixed design."""
+def talent_space(config: TrainConfig, model_path: str | Path | None = None) -> dict[str, Any]:
+    """``make_trainer`` keywords: a Pareto model's decoder and the fixed design's talents (its
+    front point nearest ``config.fixed_range_m``), from the shipped model or a saved one."""
     from swarmjax.design import pareto
 
-    model = pareto.default_pareto()
-    if config.codesign:
-        return {"decode": functools.partial(pareto.decode, model)}
+    path = Path(pareto.DEFAULT_PATH if model_path is None else model_path).absolute()
+    model, decode = _pareto_model(str(path), path.stat().st_mtime_ns)
     talents, _ = pareto.point_with_range(model, config.fixed_range_m, nearest=True)
-    return {"fixed_talents": jnp.asarray(talents, jnp.float32)}
+    return {"decode": decode, "fixed_talents": jnp.asarray(talents, jnp.float32)}
+
+
+@functools.lru_cache(maxsize=4)
+def _pareto_model(path: str, mtime_ns: int) -> tuple[Any, Decoder]:
+    """A saved model and its decoder, one decoder object per file (and version of it): trainings
+    that decode with the same model then find the same programs in :func:`compiled_for`."""
+    from swarmjax.design import pareto
+
+    del mtime_ns  # part of the cache key only
+    model = pareto.load_pareto(path)
+    return model, functools.partial(pareto.decode, model)
 
 
 def _divisor_at_most(n: int, cap: int) -> int:
@@ -114,7 +126,10 @@ def over_seeds(fn: Callable[[TrainState], Any]) -> Callable[[TrainState], Any]:
 class Compiled:
     """The jitted init and chunk of a multi-seed run (sharded over several devices).
 
-    ``init`` is vmapped over seeds; ``chunk`` runs the seeds as :func:`over_seeds` says.
+    ``init(keys, design, codesign)`` is vmapped over the seeds' keys; ``chunk`` runs the seeds as
+    :func:`over_seeds` says. With a decoder the mode is an input of the programs (``codesign``,
+    see :mod:`swarmjax.train.ppo`), so one ``Compiled`` trains both; without one it trains fixed
+    designs only (``codesign`` is ``None``). :meth:`start` fills these in.
 
     Args:
         config: training config.
@@ -122,10 +137,10 @@ class Compiled:
         seeds: independent runs in one program.
         devices: devices to split each seed's environment batch over.
         chunk: updates per ``chunk`` call.
-        talents: ``make_trainer`` keywords (:func:`talent_space`).
+        decode: the Pareto decoder (:func:`talent_space`), or ``None`` for fixed designs only.
     """
 
-    def __init__(self, config: TrainConfig, env: Any, seeds: int, devices: int, chunk: int, talents: dict[str, Any]):
+    def __init__(self, config: TrainConfig, env: Any, seeds: int, devices: int, chunk: int, decode: Decoder | None):
         available = jax.devices()
         if devices > len(available):
             raise SwarmjaxError(
@@ -135,38 +150,68 @@ class Compiled:
         if config.num_envs % devices:
             raise SwarmjaxError(f"num_envs ({config.num_envs}) must be divisible by --devices ({devices})")
         self.seeds = seeds
+        self.decodes = decode is not None
+        # Init runs once per training: compiling it at LLVM level 0 saves seconds and costs
+        # hundredths (quick preset: 13.1-13.5 s -> 8.3-9.7 s to compile, 0.03 -> 0.07 s to run).
+        init_options = {"xla_backend_optimization_level": 0}
+        seeded = functools.partial(jax.vmap, in_axes=(0, None, None))
         if devices == 1:
-            self.trainer = make_trainer(config, env, **talents)
-            self.init = cpu_tuned_jit(jax.vmap(self.trainer.init))
+            self.trainer = make_trainer(config, env, decode=decode)
+            self.init = cpu_tuned_jit(seeded(self.trainer.init), init_options)
             self.chunk = cpu_tuned_jit(over_seeds(lambda s: self.trainer.update_chunk(s, chunk)))
             return
-        self.trainer = make_trainer(config, env, num_envs=config.num_envs // devices, axis_name=DATA_AXIS, **talents)
+        self.trainer = make_trainer(config, env, decode=decode, num_envs=config.num_envs // devices, axis_name=DATA_AXIS)
         mesh = Mesh(np.asarray(available[:devices]), (DATA_AXIS,))
         replicated = PartitionSpec()
         # Environments are split over devices (axis 1, after seeds); the rest is replicated.
         envs = PartitionSpec(None, DATA_AXIS)
         spec = TrainState(
-            params=replicated, opt_state=replicated, runner=envs, key=replicated, update=replicated, design=replicated
+            params=replicated,
+            opt_state=replicated,
+            runner=envs,
+            key=replicated,
+            update=replicated,
+            design=replicated,
+            codesign=replicated,
         )
         # The simulator's tick loop mixes per-device keys with constants built inside the mapped
         # function, which shard_map's replication check rejects although the result is per device.
         shard = functools.partial(jax.shard_map, mesh=mesh, check_vma=False)
-        self.init = cpu_tuned_jit(shard(jax.vmap(self.trainer.init), in_specs=replicated, out_specs=spec))
+        self.init = cpu_tuned_jit(shard(seeded(self.trainer.init), in_specs=replicated, out_specs=spec), init_options)
         chunk_fn = over_seeds(lambda s: self.trainer.update_chunk(s, chunk))
         self.chunk = cpu_tuned_jit(shard(chunk_fn, in_specs=(spec,), out_specs=(spec, replicated)))
 
     def keys(self, seed: int) -> jax.Array:
         return jax.random.split(jax.random.PRNGKey(seed), self.seeds)
 
-    def abstract_state(self, seed: int) -> TrainState:
-        return jax.eval_shape(self.init, self.keys(seed))
+    def _init_args(self, seed: int, codesign: bool, design: Any) -> tuple:
+        if codesign and not self.decodes:
+            raise SwarmjaxError("co-design training needs the Pareto decoder (`decode`)")
+        if not codesign and design is None:
+            raise SwarmjaxError("fixed-design training needs the design's talents (`fixed_talents`)")
+        design = jnp.zeros(3) if design is None else jnp.asarray(design, jnp.float32)
+        return self.keys(seed), design, jnp.asarray(codesign) if self.decodes else None
+
+    def start(self, seed: int, *, codesign: bool, design: Any = None) -> TrainState:
+        """Fresh states of the seeds of base ``seed``; ``design`` (``f32[3]``) is what fixed mode flies."""
+        return self.init(*self._init_args(seed, codesign, design))
+
+    def abstract_state(self, seed: int, *, codesign: bool, design: Any = None) -> TrainState:
+        return jax.eval_shape(self.init, *self._init_args(seed, codesign, design))
+
+
+def compiled_for(config: TrainConfig, env: Any, seeds: int, devices: int, chunk: int, decode: Decoder | None) -> Compiled:
+    """The programs of a setting, shared by every run of it in this process: a resume after an
+    interrupt in a notebook, repeated runs, and, with a decoder, both modes (a study's two
+    trainings compile once)."""
+    if decode is not None:
+        config = config.replace(mode=MODES[0], fixed_range_m=TrainConfig.fixed_range_m)
+    return _compiled(config, env, seeds, devices, chunk, decode)
 
 
 @functools.lru_cache(maxsize=4)
-def _default_compiled(config: TrainConfig, map_path: str | None, seeds: int, devices: int, chunk: int) -> Compiled:
-    """The programs of a setting, kept so a process that trains it again (a resume after an
-    interrupt in a notebook, repeated runs of a study) compiles once."""
-    return Compiled(config, training_env(config, map_path), seeds, devices, chunk, talent_space(config))
+def _compiled(config: TrainConfig, env: Any, seeds: int, devices: int, chunk: int, decode: Decoder | None) -> Compiled:
+    return Compiled(config, env, seeds, devices, chunk, decode)
 
 
 def _map_record(map_path: str | None) -> str | None:
@@ -239,7 +284,9 @@ def train_run(
         chunk: updates per compiled chunk (default :func:`default_chunk`).
         progress: show a tqdm bar.
         env: the environment (default :func:`build_env` of ``map_path``).
-        talents: ``make_trainer`` keywords (default :func:`talent_space`).
+        talents: ``make_trainer`` keywords (default :func:`talent_space`): ``decode`` to train
+            the talents (and to share one program between modes), ``fixed_talents`` for the
+            fixed design.
     """
     run = Path(run_dir)
     chunk = default_chunk(config.num_updates) if chunk is None else chunk
@@ -258,19 +305,18 @@ def train_run(
         raise SwarmjaxError(f"{str(run)!r} already holds a run; pass --resume to continue it or choose another --out")
     write_json(run / "config.json", meta)
 
-    if env is None and talents is None:
-        compiled = _default_compiled(config, map_path, seeds, devices, chunk)
-    else:
-        env = training_env(config, map_path) if env is None else env
-        compiled = Compiled(config, env, seeds, devices, chunk, talent_space(config) if talents is None else talents)
+    env = training_env(config, map_path) if env is None else env
+    talents = talent_space(config) if talents is None else talents
+    compiled = compiled_for(config, env, seeds, devices, chunk, talents.get("decode"))
+    start = {"codesign": config.codesign, "design": talents.get("fixed_talents")}
     store = CheckpointStore(store_dir)
     done = store.latest_step() if resume else None
     if resume and done is None:
         raise SwarmjaxError(f"{str(run)!r} has no checkpoint to resume from; start it without --resume")
     if done is None:
-        state, done = compiled.init(compiled.keys(seed)), 0
+        state, done = compiled.start(seed, **start), 0
     else:
-        state = store.restore(compiled.abstract_state(seed), done)
+        state = store.restore(compiled.abstract_state(seed, **start), done)
     log = MetricsLog(run, keep_up_to=done)
     bar = ProgressBar(config.num_updates, done, codesign=config.codesign, disable=not progress)
     last_save = time.monotonic()
