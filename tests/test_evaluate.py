@@ -3,9 +3,11 @@
 import json
 
 import jax
+import numpy as np
 import pytest
 
 from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy, random_policy
+from swarmjax.env.render import trajectory
 from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import sample_bank
@@ -49,13 +51,34 @@ def test_policies_tested_together_meet_what_each_meets_alone(setup):
         "greedy": Entrant(lambda _p, k, obs: greedy_policy(k, obs), seeds=2),
         "random": Entrant(lambda _p, k, obs: random_policy(k, obs), seeds=3),
     }
-    together = evaluate_entrants(env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1))
+    # Recording an episode for a replay changes nothing else.
+    together = evaluate_entrants(env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1), replay={"greedy": (1, 2)})
     alone = evaluate(env, greedy_policy, scenarios=bank, episodes=6, seeds=2, key=jax.random.key(1))
     assert together["random"]["seeds"] == 3 and together["greedy"]["episodes"] == 12
     for mine, own in zip(together["greedy"]["per_seed"], alone["per_seed"]):
         assert mine["success_rate"] == own["success_rate"] and mine["completion_time_s"] == own["completion_time_s"]
         assert mine["reward_mean"] == pytest.approx(own["reward_mean"], abs=1e-6)
     assert together["greedy"]["decisions_mean"] == alone["decisions_mean"]
+
+    # The recorded episode is what a plain host loop over the same episode plays, order by order.
+    seed_key = jax.random.split(jax.random.key(1), 2)[1]
+    reset_key = jax.random.split(jax.random.split(seed_key, 3)[0], 6)[2]
+    scenario = bank.get(2)
+    state, ts = env.reset_to(reset_key, env.default_params(), scenario)
+    step = jax.jit(env.step)
+    orders = []
+    while not bool(state.done):
+        who = int(state.acting)
+        node = int(state.platoons.node[who])
+        state, ts = step(state, greedy_policy(None, ts.observation))
+        orders.append((who, int(state.platoons.path[who]), node, int(state.platoons.goal[who])))
+    want = trajectory(env, scenario, np.asarray(orders).reshape(-1, 4), state)
+    got = together["greedy"]["replay"]
+    assert got.routes == want.routes and got.decisions == want.decisions == len(orders) > 0
+    assert (got.success, got.time_s) == (want.success, want.time_s)
+    np.testing.assert_array_equal(got.dead, want.dead)
+    with pytest.raises(SwarmjaxError, match="to replay"):
+        evaluate_entrants(env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1), replay={"greedy": (2, 0)})
 
 
 def test_bad_arguments(setup):

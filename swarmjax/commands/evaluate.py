@@ -53,13 +53,13 @@ def run(args: argparse.Namespace) -> int:
     bank = scenario_bank(city, config, args.scenarios)
     env = SwarmEnv(city, config, bank.generator())
     key = jax.random.key(args.seed)
+    # A replay is episode 0 of the (chosen) seed: scenario 0, recorded by the evaluation itself.
+    replay = 0 if args.replay else None
     if args.run is not None:
         from swarmjax.study.trained import evaluate_run
-        from swarmjax.train.run import load_policy
 
-        result = evaluate_run(args.run, env, bank.generator(), episodes=args.episodes, key=key)
+        result = evaluate_run(args.run, env, bank.generator(), episodes=args.episodes, key=key, replay=replay)
         name = f"trained ({result['mode']})"
-        policy, talents = load_policy(args.run)
     else:
         from swarmjax.commands.finalize import parse_talents
 
@@ -68,16 +68,21 @@ def run(args: argparse.Namespace) -> int:
         talents = None if args.talents is None else parse_talents(args.talents)
         params = env.default_params() if talents is None else env.make_params(talents)
         result = evaluate(
-            env, policy, scenarios=bank, episodes=args.episodes, seeds=args.seeds, key=key, params_fn=lambda _k: params
+            env,
+            policy,
+            scenarios=bank,
+            episodes=args.episodes,
+            seeds=args.seeds,
+            key=key,
+            params_fn=lambda _k: params,
+            replay=None if replay is None else (0, replay),
         )
         result["talents"] = dict(zip(TALENT_NAMES, map(float, params.talents)))
     result |= {"policy": name, "scenarios": args.scenarios, "bank": bank.source}
     if args.replay:
-        from swarmjax.env.render import play_episode, replay_png
+        from swarmjax.env.render import replay_png
 
-        params = None if talents is None else env.make_params(talents)
-        trajectory = play_episode(env, policy, bank.generator().get(0), key, params=params)
-        replay_png(args.replay, city, trajectory, title=f"{name} on {args.scenarios} scenario 0")
+        replay_png(args.replay, city, result.pop("replay"), title=f"{name} on {args.scenarios} scenario 0")
         result["replay"] = args.replay
     if args.json:
         sys.stdout.write(json.dumps(result, indent=2) + "\n")

@@ -1,16 +1,17 @@
 """Mission replay pictures: the map, each platoon's route, adversaries, suspects and the goal.
 
-:func:`play_episode` runs one episode on the host (jitted steps) and records each order's route;
-:func:`replay_png` draws it with matplotlib (Agg backend, no display needed).
+An evaluation records the orders of the episodes it is asked to (:func:`record_orders`, inside its
+own compiled loop, so a replay compiles nothing: :func:`swarmjax.study.evaluate.evaluate_entrants`),
+:func:`trajectory` turns them into each platoon's routes, and :func:`replay_png` draws them with
+matplotlib (Agg backend, no display needed).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import os
 
-import jax
+import jax.numpy as jnp
 import numpy as np
 
 from swarmjax.env.types import DEAD
@@ -54,35 +55,30 @@ def _leg(route_next: np.ndarray, cls: int, start: int, slot: int, stop: int | No
     return nodes
 
 
-# The simulator's programs, kept per environment (a static argument): replays of several policies
-# in one process compile the reset and the step once.
-_reset = jax.jit(lambda env, key, params, scenario: env.reset_to(key, params, scenario), static_argnums=0)
-_step = jax.jit(lambda env, state, action: env.step(state, action), static_argnums=0)
+#: Orders a recorded episode keeps (episodes end on mission time; the test banks' take 10-60).
+MAX_ORDERS = 512
 
 
-def play_episode(env, policy, scenario, key: jax.Array, params=None, max_steps: int = 500) -> Trajectory:
-    """Play ``scenario`` to the end with ``policy(key, obs) -> action``, recording every order."""
-    params = env.default_params() if params is None else params
-    reset, step, act = functools.partial(_reset, env), functools.partial(_step, env), jax.jit(policy)
-    k_reset, key = jax.random.split(key)
-    state, ts = reset(k_reset, params, scenario)
+def record_orders(before, after, orders: jnp.ndarray) -> jnp.ndarray:
+    """Append the order one decision executed to ``orders`` (``i32[MAX_ORDERS, 4]``: platoon,
+    path class, start node, goal slot), given the episode's states before and after the step;
+    nothing is written once the episode has ended. Jittable and ``vmap``-able over episodes."""
+    who = before.acting
+    order = jnp.stack([who, after.platoons.path[who], before.platoons.node[who], after.platoons.goal[who]])
+    row = jnp.where(before.done, MAX_ORDERS, before.steps)  # out of range: dropped
+    return orders.at[row].set(order.astype(jnp.int32), mode="drop")
+
+
+def trajectory(env, scenario, orders: np.ndarray, final) -> Trajectory:
+    """The :class:`Trajectory` of an episode of ``scenario`` from its recorded ``orders``
+    (:func:`record_orders`) and its ``final`` state (host or device arrays)."""
     route_next = np.asarray(scenario.route_next)
-    orders: list[tuple[int, int, int, int]] = []
-    for _ in range(max_steps):
-        if bool(state.done):
-            break
-        key, sub = jax.random.split(key)
-        action = act(sub, ts.observation)
-        who = int(state.acting)
-        node = int(state.platoons.node[who])
-        state, ts = step(state, action)
-        # The executed order (a masked-out action is replaced by the environment).
-        orders.append((who, int(state.platoons.path[who]), node, int(state.platoons.goal[who])))
-    status = np.asarray(state.platoons.status)
-    final_node = np.asarray(state.platoons.node)
+    status = np.asarray(final.platoons.status)
+    final_node = np.asarray(final.platoons.node)
+    taken = [tuple(int(v) for v in row) for row in np.asarray(orders)[: min(int(final.steps), MAX_ORDERS)]]
     routes: list[list] = [[] for _ in range(status.shape[0])]
-    last_order = {who: i for i, (who, *_rest) in enumerate(orders)}
-    for i, (who, cls, node, slot) in enumerate(orders):
+    last_order = {who: i for i, (who, *_rest) in enumerate(taken)}
+    for i, (who, cls, node, slot) in enumerate(taken):
         stop = int(final_node[who]) if (last_order[who] == i and status[who] == DEAD) else None
         routes[who].append((cls, _leg(route_next, cls, node, slot, stop)))
     return Trajectory(
@@ -90,11 +86,11 @@ def play_episode(env, policy, scenario, key: jax.Array, params=None, max_steps: 
         dead=status == DEAD,
         n_uav=env.config.n_uav,
         scenario={f.name: np.asarray(getattr(scenario, f.name)) for f in dataclasses.fields(scenario)},
-        success=bool(state.search.rescued),
-        time_s=float(state.time),
-        reward=float(env.final_reward(state)),
-        survival=float(env.survival(state)),
-        decisions=int(state.steps),
+        success=bool(final.search.rescued),
+        time_s=float(final.time),
+        reward=float(env.final_reward(final)),
+        survival=float(env.survival(final)),
+        decisions=int(final.steps),
     )
 
 

@@ -145,6 +145,7 @@ def _stage_finalize(cfg: StudyConfig, folder: Path, results: dict) -> dict:
 def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     from swarmjax.env import EnvConfig, SwarmEnv
     from swarmjax.env.baselines import greedy_policy, random_policy
+    from swarmjax.env.render import replay_png
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
     from swarmjax.study.evaluate import Entrant, evaluate_entrants
@@ -158,32 +159,27 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     entrants = {name: entrant for name, (entrant, _) in runs.items()}
     for name, policy in (("random", random_policy), ("greedy", greedy_policy)):
         entrants[name] = Entrant(lambda _p, k, obs, f=policy: f(k, obs), seeds=cfg.seeds)
-    # All four in one program: the simulator compiles once for the whole stage.
-    out = evaluate_entrants(env, entrants, scenarios=bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7))
-    for name, (entrant, chosen) in runs.items():
-        out[name] = run_result(out[name], entrant, chosen)
-    for name in entrants:
-        write_json(folder / f"{name}.json", out[name])
-    out["replays"] = _replays(cfg, folder, results, env, city, bank)
-    return out
-
-
-def _replays(cfg: StudyConfig, folder: Path, results: dict, env, city, bank) -> dict:
-    """One mission of each trained policy on the test scenario with the most adversaries."""
-    from swarmjax.env.render import play_episode, replay_png
-    from swarmjax.train.run import load_policy
-
-    hardest = int(np.argmax((np.asarray(bank.scenarios.adv_type) > 0).sum(axis=-1)))
-    scenario = bank.generator().get(hardest)
+    # The replay: each trained policy's (chosen seed's) episode on the test scenario with the most
+    # adversaries among those played (episode i plays scenario i).
+    played = min(cfg.episodes, len(bank.descriptions))
+    hardest = int(np.argmax((np.asarray(bank.scenarios.adv_type[:played]) > 0).sum(axis=-1)))
+    replay = {name: (chosen["seed"], hardest) for name, (_, chosen) in runs.items()}
+    # All four in one program: the simulator compiles once for the whole stage, replays included.
+    out = evaluate_entrants(
+        env, entrants, scenarios=bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7), replay=replay
+    )
     written = {"scenario": hardest, "description": bank.descriptions[hardest]}
-    for name in ("codesign", "fixed"):
-        policy, talents = load_policy(results[f"train_{name}"]["run"])
-        trajectory = play_episode(env, policy, scenario, jax.random.PRNGKey(cfg.seed), params=env.make_params(talents))
+    for name, (entrant, chosen) in runs.items():
+        trajectory = out[name].pop("replay")
         path = folder.parent / f"fig_replay_{name}.png"
         outcome = "rescued" if trajectory.success else "failed"
         replay_png(path, city, trajectory, title=f"{name}: test scenario {hardest} ({outcome}, {trajectory.time_s:.0f} s)")
         written[name] = path.name
-    return written
+        out[name] = run_result(out[name], entrant, chosen)
+    for name in entrants:
+        write_json(folder / f"{name}.json", out[name])
+    out["replays"] = written
+    return out
 
 
 def _stage_report(cfg: StudyConfig, folder: Path, results: dict) -> dict:

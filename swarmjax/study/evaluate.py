@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -19,6 +19,7 @@ import numpy as np
 
 from swarmjax._compile import cpu_tuned_jit
 from swarmjax.env.env import SwarmEnv
+from swarmjax.env.render import MAX_ORDERS, record_orders, trajectory
 from swarmjax.env.types import EnvParams, Observation
 from swarmjax.errors import SwarmjaxError
 from swarmjax.scenario.banks import ScenarioBank
@@ -52,8 +53,13 @@ class Entrant:
 
 
 def play(
-    env: SwarmEnv, bank: BankGenerator, entrants: Sequence[Entrant], keys: Sequence[jax.Array], episodes: int
-) -> list[dict]:
+    env: SwarmEnv,
+    bank: BankGenerator,
+    entrants: Sequence[Entrant],
+    keys: Sequence[jax.Array],
+    episodes: int,
+    record: Sequence[tuple[int, int, int]] = (),
+) -> tuple[list[dict], tuple[jnp.ndarray, Any]]:
     """Every seed of every entrant, ``episodes`` episodes each (episode ``i`` on bank scenario
     ``i mod S``), as one batch in one ``lax.while_loop`` until every episode has ended.
 
@@ -63,10 +69,13 @@ def play(
 
     Args:
         keys: ``[seeds]`` PRNG keys of each entrant.
+        record: ``(entrant, seed, episode)`` of episodes whose orders to record for a replay.
 
     Returns:
-        One dict per entrant of ``[seeds, episodes]`` arrays: ``success``, ``reward``,
-        ``survival``, ``time_s``, ``decisions``.
+        ``(outs, (orders, finals))``: one dict per entrant of ``[seeds, episodes]`` arrays
+        (``success``, ``reward``, ``survival``, ``time_s``, ``decisions``), and for the
+        recorded episodes their orders ``i32[R, MAX_ORDERS, 4]`` (:func:`record_orders`) and
+        final states (leading axis ``R``).
     """
     split3 = jax.vmap(lambda k: jax.random.split(k, 3))
     per_episode = jax.vmap(lambda k: jax.random.split(k, episodes))
@@ -105,13 +114,19 @@ def play(
             next_keys.append(k)
         return jnp.concatenate(actions), next_keys
 
-    def body(carry):
-        state, ts, keys = carry
-        action, keys = act(ts.observation, keys)
-        state, ts = jax.vmap(env.step)(state, action)
-        return state, ts, keys
+    recorded = jnp.asarray([bounds[e] + s * episodes + i for e, s, i in record], jnp.int32)
+    pick = lambda tree: jax.tree.map(lambda x: x[recorded], tree)  # noqa: E731
 
-    state, _, _ = jax.lax.while_loop(lambda c: ~jnp.all(c[0].done), body, (state, ts, act_keys))
+    def body(carry):
+        state, ts, keys, orders = carry
+        action, keys = act(ts.observation, keys)
+        new_state, ts = jax.vmap(env.step)(state, action)
+        if record:
+            orders = jax.vmap(record_orders)(pick(state), pick(new_state), orders)
+        return new_state, ts, keys, orders
+
+    orders = jnp.zeros((len(record), MAX_ORDERS, 4), jnp.int32)
+    state, _, _, orders = jax.lax.while_loop(lambda c: ~jnp.all(c[0].done), body, (state, ts, act_keys, orders))
     out = {
         "success": state.search.rescued,
         "reward": jax.vmap(env.final_reward)(state),
@@ -119,10 +134,11 @@ def play(
         "time_s": state.time,
         "decisions": state.steps,
     }
-    return [
+    outs = [
         {name: v[lo:hi].reshape(e.seeds, episodes) for name, v in out.items()}
         for e, lo, hi in zip(entrants, bounds[:-1], bounds[1:])
     ]
+    return outs, (orders, pick(state))
 
 
 def rollout(env: SwarmEnv, policy: Policy, bank: BankGenerator, key: jax.Array, episodes: int, params_fn=None):
@@ -133,7 +149,7 @@ def rollout(env: SwarmEnv, policy: Policy, bank: BankGenerator, key: jax.Array, 
     ``decisions``.
     """
     entrant = Entrant(lambda _pp, k, obs: policy(k, obs), seeds=1, params_fn=params_fn)
-    (out,) = play(env, bank, [entrant], [key[None]], episodes)
+    (out,), _ = play(env, bank, [entrant], [key[None]], episodes)
     return jax.tree.map(lambda x: x[0], out)
 
 
@@ -144,31 +160,48 @@ def evaluate_entrants(
     scenarios: ScenarioBank | BankGenerator,
     episodes: int,
     key: jax.Array,
+    replay: Mapping[str, tuple[int, int]] | None = None,
 ) -> dict[str, dict]:
     """:func:`evaluate` of several policies in one compiled program: ``{name: result}``.
 
     Every entrant's seeds get the keys ``jax.random.split(key, seeds)``, so the entrants meet the
     same episodes and each result equals the entrant's own :func:`evaluate` with that key.
+
+    ``replay`` (``{name: (seed, episode)}``) records those episodes on the way; the named results
+    then hold their :class:`~swarmjax.env.render.Trajectory` under ``"replay"`` (for
+    :func:`~swarmjax.env.render.replay_png`; not JSON). Recording costs no extra compilation.
     """
     seeds = {name: e.seeds for name, e in entrants.items()}
     if episodes < 1 or min(seeds.values(), default=0) < 1:
         raise SwarmjaxError(
             f"evaluate needs at least one episode and one seed per policy, got {episodes} episodes and seeds {seeds}"
         )
+    replay = dict(replay or {})
+    names = list(entrants)
+    for name, (seed, episode) in replay.items():
+        if name not in entrants or not (0 <= seed < entrants[name].seeds and 0 <= episode < episodes):
+            raise SwarmjaxError(f"no episode {episode} of seed {seed} of {name!r} to replay")
+    record = [(names.index(name), seed, episode) for name, (seed, episode) in replay.items()]
     bank = scenarios.generator() if isinstance(scenarios, ScenarioBank) else scenarios
     group = list(entrants.values())
     keys = [jax.random.split(key, e.seeds) for e in group]
 
     @cpu_tuned_jit
-    def run(policy_params: list, keys: list) -> list[dict]:
+    def run(policy_params: list, keys: list) -> tuple[list[dict], tuple]:
         traced = [dataclasses.replace(e, policy_params=p) for e, p in zip(group, policy_params)]
-        return play(env, bank, traced, keys, episodes)
+        return play(env, bank, traced, keys, episodes, record)
 
-    outs = jax.tree.map(np.asarray, run([e.policy_params for e in group], keys))
-    return {
+    outs, (orders, finals) = run([e.policy_params for e in group], keys)
+    outs, orders = jax.tree.map(np.asarray, outs), np.asarray(orders)
+    results = {
         name: combine([{metric: v[s] for metric, v in out.items()} for s in range(entrant.seeds)])
         for (name, entrant), out in zip(entrants.items(), outs)
     }
+    for r, (name, (_seed, episode)) in enumerate(replay.items()):
+        final = jax.tree.map(lambda x: x[r], finals)
+        scenario = bank.get(episode % bank.num_scenarios)
+        results[name]["replay"] = trajectory(env, scenario, orders[r], final)
+    return results
 
 
 def interval95(values: list[float]) -> list[float | None]:
@@ -201,6 +234,7 @@ def evaluate(
     seeds: int = 5,
     key: jax.Array,
     params_fn: Callable[[jax.Array], EnvParams] | None = None,
+    replay: tuple[int, int] | None = None,
 ) -> dict:
     """Evaluate ``policy`` on ``episodes`` episodes per seed over the bank's scenarios.
 
@@ -213,6 +247,8 @@ def evaluate(
         key: PRNG key.
         params_fn: ``params_fn(key) -> EnvParams`` per episode (e.g. talents sampled by a
             co-design policy); default ``env.default_params()``.
+        replay: ``(seed, episode)`` to record; its trajectory is then under ``"replay"``
+            (see :func:`evaluate_entrants`).
 
     Returns:
         ``episodes`` (total), ``success_rate``, ``reward_mean``, ``survival_rate``,
@@ -223,7 +259,10 @@ def evaluate(
     if episodes < 1 or seeds < 1:
         raise SwarmjaxError(f"evaluate needs at least one episode and one seed, got {episodes} and {seeds}")
     entrant = Entrant(lambda _pp, k, obs: policy(k, obs), seeds=seeds, params_fn=params_fn)
-    return evaluate_entrants(env, {"policy": entrant}, scenarios=scenarios, episodes=episodes, key=key)["policy"]
+    replays = None if replay is None else {"policy": replay}
+    return evaluate_entrants(env, {"policy": entrant}, scenarios=scenarios, episodes=episodes, key=key, replay=replays)[
+        "policy"
+    ]
 
 
 def combine(outs: list[dict[str, np.ndarray]]) -> dict:

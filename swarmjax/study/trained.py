@@ -41,13 +41,15 @@ def run_result(result: dict, entrant: Entrant, chosen: dict) -> dict:
 
 
 def evaluate_run(
-    run_dir: str | Path, env: SwarmEnv, bank: BankGenerator, *, episodes: int, key: jax.Array
+    run_dir: str | Path, env: SwarmEnv, bank: BankGenerator, *, episodes: int, key: jax.Array, replay: int | None = None
 ) -> dict:
     """Test every seed of ``run_dir`` for ``episodes`` episodes on ``bank``.
 
     Returns the SPEC section 7 evaluation keys pooled over seeds, ``ci95`` over the seeds' means,
-    ``per_seed`` metrics, and the ``talents`` each seed flew with.
+    ``per_seed`` metrics, and the ``talents`` each seed flew with; with ``replay`` (an episode
+    index), also that episode of the run's chosen seed, recorded under ``"replay"``.
     """
     entrant, chosen = run_entrant(run_dir)
-    result = evaluate_entrants(env, {"run": entrant}, scenarios=bank, episodes=episodes, key=key)["run"]
+    replays = None if replay is None else {"run": (chosen["seed"], replay)}
+    result = evaluate_entrants(env, {"run": entrant}, scenarios=bank, episodes=episodes, key=key, replay=replays)["run"]
     return run_result(result, entrant, chosen)
