@@ -47,12 +47,21 @@ def test_policies_tested_together_meet_what_each_meets_alone(setup):
     """One batch of several policies (how a study tests its four) plays, for each policy, exactly
     the episodes its own evaluation plays: same keys, same scenarios, same outcomes."""
     env, bank = setup
+    traces = []
+
+    def greedy(_params, key, obs):
+        traces.append(True)  # runs only while JAX traces
+        return greedy_policy(key, obs)
+
     entrants = {
-        "greedy": Entrant(lambda _p, k, obs: greedy_policy(k, obs), seeds=2),
+        "greedy": Entrant(greedy, seeds=2),
+        "greedy_again": Entrant(greedy, seeds=2),  # same function: one batch, one trace
         "random": Entrant(lambda _p, k, obs: random_policy(k, obs), seeds=3),
     }
     # Recording an episode for a replay changes nothing else.
     together = evaluate_entrants(env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1), replay={"greedy": (1, 2)})
+    assert len(traces) == 1
+    assert together["greedy_again"]["per_seed"] == together["greedy"]["per_seed"]  # same keys, same episodes
     alone = evaluate(env, greedy_policy, scenarios=bank, episodes=6, seeds=2, key=jax.random.key(1))
     assert together["random"]["seeds"] == 3 and together["greedy"]["episodes"] == 12
     for mine, own in zip(together["greedy"]["per_seed"], alone["per_seed"]):

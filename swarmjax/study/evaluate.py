@@ -102,14 +102,27 @@ def play(
     state, ts = jax.vmap(lambda k, p, i: env.reset_to(k, p, bank.get(i)))(reset_keys, params, scenario_index)
     bounds = np.cumsum([0] + [e.seeds * episodes for e in entrants])
 
+    # Consecutive entrants of one policy function (two trained runs of one network, say) act as
+    # one batch, so the program holds that policy once: its size and its compile time follow the
+    # policies, not the entrants. Each seed keeps its own keys and parameters.
+    groups = _policy_groups(entrants)
+    acting = []
+    for g in groups:
+        members = [entrants[i] for i in g]
+        params = None if members[0].policy_params is None else jax.tree.map(
+            lambda *xs: jnp.concatenate(xs), *[e.policy_params for e in members]
+        )
+        acting.append((members[0].policy, params, sum(e.seeds for e in members), bounds[g[0]], bounds[g[-1] + 1]))
+    group_keys = [jnp.concatenate([act_keys[i] for i in g]) for g in groups]
+
     def act(obs: Observation, keys: list[jax.Array]) -> tuple[jnp.ndarray, list[jax.Array]]:
         actions, next_keys = [], []
-        for entrant, k, lo, hi in zip(entrants, keys, bounds[:-1], bounds[1:]):
+        for (policy, policy_params, seeds, lo, hi), k in zip(acting, keys):
             k, sub = jnp.moveaxis(jax.vmap(jax.random.split)(k), 1, 0)
-            mine = jax.tree.map(lambda x: x[lo:hi].reshape(entrant.seeds, episodes, *x.shape[1:]), obs)
-            one_seed = lambda pp, ks, os, f=entrant.policy: jax.vmap(lambda kk, o: f(pp, kk, o))(ks, os)  # noqa: E731
-            in_axes = (None if entrant.policy_params is None else 0, 0, 0)
-            chosen = jax.vmap(one_seed, in_axes=in_axes)(entrant.policy_params, per_episode(sub), mine)
+            mine = jax.tree.map(lambda x: x[lo:hi].reshape(seeds, episodes, *x.shape[1:]), obs)
+            one_seed = lambda pp, ks, os, f=policy: jax.vmap(lambda kk, o: f(pp, kk, o))(ks, os)  # noqa: E731
+            in_axes = (None if policy_params is None else 0, 0, 0)
+            chosen = jax.vmap(one_seed, in_axes=in_axes)(policy_params, per_episode(sub), mine)
             actions.append(chosen.reshape(-1))
             next_keys.append(k)
         return jnp.concatenate(actions), next_keys
@@ -126,7 +139,7 @@ def play(
         return new_state, ts, keys, orders
 
     orders = jnp.zeros((len(record), MAX_ORDERS, 4), jnp.int32)
-    state, _, _, orders = jax.lax.while_loop(lambda c: ~jnp.all(c[0].done), body, (state, ts, act_keys, orders))
+    state, _, _, orders = jax.lax.while_loop(lambda c: ~jnp.all(c[0].done), body, (state, ts, group_keys, orders))
     out = {
         "success": state.search.rescued,
         "reward": jax.vmap(env.final_reward)(state),
@@ -139,6 +152,23 @@ def play(
         for e, lo, hi in zip(entrants, bounds[:-1], bounds[1:])
     ]
     return outs, (orders, pick(state))
+
+
+def _policy_groups(entrants: Sequence[Entrant]) -> list[list[int]]:
+    """Runs of consecutive entrants with the same policy function and parameter shapes."""
+
+    def signature(e: Entrant) -> tuple:
+        leaves, tree = jax.tree.flatten(e.policy_params)
+        return tree, [(x.shape[1:], x.dtype) for x in leaves]
+
+    groups: list[list[int]] = []
+    for i, e in enumerate(entrants):
+        last = entrants[groups[-1][-1]] if groups else None
+        if last is not None and last.policy is e.policy and signature(last) == signature(e):
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    return groups
 
 
 def rollout(env: SwarmEnv, policy: Policy, bank: BankGenerator, key: jax.Array, episodes: int, params_fn=None):

@@ -7,7 +7,9 @@ like "co-design beats the fixed design" has to survive; episodes within a seed a
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
+from typing import Callable
 
 import jax
 import jax.numpy as jnp
@@ -25,12 +27,19 @@ def run_entrant(run_dir: str | Path) -> tuple[Entrant, dict]:
     and its ``talents.json``."""
     network, params, talents, chosen = load_run(run_dir)
     entrant = Entrant(
-        lambda p, _key, obs: greedy_action(network, p, obs),
+        _deterministic_policy(network),
         seeds=talents.shape[0],
         policy_params=params,
         talents=jnp.asarray(talents),
     )
     return entrant, chosen
+
+
+@functools.lru_cache(maxsize=8)
+def _deterministic_policy(network) -> Callable:
+    """One policy function per network (flax modules compare by their fields), so runs of the same
+    network tested together act as one batch (:func:`~swarmjax.study.evaluate.play`)."""
+    return lambda params, _key, obs: greedy_action(network, params, obs)
 
 
 def run_result(result: dict, entrant: Entrant, chosen: dict) -> dict:
