@@ -15,6 +15,7 @@ program, so a resumed run goes through exactly the computations an uninterrupted
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import time
@@ -165,15 +166,7 @@ class Compiled:
         replicated = PartitionSpec()
         # Environments are split over devices (axis 1, after seeds); the rest is replicated.
         envs = PartitionSpec(None, DATA_AXIS)
-        spec = TrainState(
-            params=replicated,
-            opt_state=replicated,
-            runner=envs,
-            key=replicated,
-            update=replicated,
-            design=replicated,
-            codesign=replicated,
-        )
+        spec = TrainState(**{f.name: replicated for f in dataclasses.fields(TrainState)} | {"runner": envs})
         # The simulator's tick loop mixes per-device keys with constants built inside the mapped
         # function, which shard_map's replication check rejects although the result is per device.
         shard = functools.partial(jax.shard_map, mesh=mesh, check_vma=False)
