@@ -1,12 +1,16 @@
 """XLA options for swarmjax's big programs on a CPU, where compiling them is a large share of a run.
 
-XLA's CPU backend optimises the code it generates at LLVM level 3 by default. For the training and
-evaluation programs, level 2 compiles faster and runs no slower. Measured on a 2-core AMD EPYC with
-jax 0.10, quick preset, 3 seeds on 2 host devices, the two levels alternated in fresh processes:
+XLA's CPU backend optimises the code it generates at LLVM level 3 by default. Measured on a 2-core
+AMD EPYC with jax 0.10, quick preset, 3 seeds on 2 host devices, levels alternated in fresh processes:
 
-- training init: 23.5-24.7 s -> 17.7-19.1 s to compile;
-- one update chunk: no consistent difference (33.7 against 30.9 s once, 35.6-35.9 s both twice);
-- an update: 3.74-3.76 s at level 2 against 3.78-3.84 s at level 3.
+- :data:`FAST_COMPILE` (level 2), for programs that run many times (the update chunk, the
+  evaluation): the chunk compiles in about the same time (33.7 against 30.9 s once, 35.6-35.9 s
+  both twice) and an update runs no slower (3.74-3.76 s against 3.78-3.84 s at level 3). Level 1
+  compiled the chunk no faster (29.3 s both) and ran updates slower (3.76 against 3.55 s); level 0
+  made the evaluation slower (21.3 against 19.3 s).
+- :data:`RUN_ONCE` (level 0), for programs that run once (the training init): it compiled in
+  23.5-24.7 s at level 3 against 17.7-19.1 s at level 2; a later A/B (30-scenario bank) gave
+  13.1-13.5 s at level 2 against 8.3-9.7 s at level 0, and 0.07 s instead of 0.03 s to run.
 
 The options apply to the programs built with :func:`cpu_tuned_jit`, never to the rest of a process.
 Other backends compile without them. An XLA that no longer knows an option compiles without it from
@@ -19,8 +23,11 @@ from typing import Any, Callable
 
 import jax
 
-#: What the training and evaluation programs compile with on a CPU.
+#: What programs that run many times (training updates, evaluation) compile with on a CPU.
 FAST_COMPILE = {"xla_backend_optimization_level": 2}
+
+#: What programs that run once per job (the training init) compile with on a CPU.
+RUN_ONCE = {"xla_backend_optimization_level": 0}
 
 
 class cpu_tuned_jit:  # noqa: N801 - used like the jax.jit it wraps

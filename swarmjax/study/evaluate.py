@@ -109,10 +109,11 @@ def play(
     acting = []
     for g in groups:
         members = [entrants[i] for i in g]
-        params = None if members[0].policy_params is None else jax.tree.map(
+        group_params = None if members[0].policy_params is None else jax.tree.map(
             lambda *xs: jnp.concatenate(xs), *[e.policy_params for e in members]
         )
-        acting.append((members[0].policy, params, sum(e.seeds for e in members), bounds[g[0]], bounds[g[-1] + 1]))
+        seeds = sum(e.seeds for e in members)
+        acting.append((members[0].policy, group_params, seeds, bounds[g[0]], bounds[g[-1] + 1]))
     group_keys = [jnp.concatenate([act_keys[i] for i in g]) for g in groups]
 
     def act(obs: Observation, keys: list[jax.Array]) -> tuple[jnp.ndarray, list[jax.Array]]:

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
-from swarmjax._compile import cpu_tuned_jit
+from swarmjax._compile import RUN_ONCE, cpu_tuned_jit
 from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
@@ -152,13 +152,10 @@ class Compiled:
             raise SwarmjaxError(f"num_envs ({config.num_envs}) must be divisible by --devices ({devices})")
         self.seeds = seeds
         self.decodes = decode is not None
-        # Init runs once per training: compiling it at LLVM level 0 saves seconds and costs
-        # hundredths (quick preset: 13.1-13.5 s -> 8.3-9.7 s to compile, 0.03 -> 0.07 s to run).
-        init_options = {"xla_backend_optimization_level": 0}
         seeded = functools.partial(jax.vmap, in_axes=(0, None, None))
         if devices == 1:
             self.trainer = make_trainer(config, env, decode=decode)
-            self.init = cpu_tuned_jit(seeded(self.trainer.init), init_options)
+            self.init = cpu_tuned_jit(seeded(self.trainer.init), RUN_ONCE)
             self.chunk = cpu_tuned_jit(over_seeds(lambda s: self.trainer.update_chunk(s, chunk)))
             return
         self.trainer = make_trainer(config, env, decode=decode, num_envs=config.num_envs // devices, axis_name=DATA_AXIS)
@@ -170,7 +167,7 @@ class Compiled:
         # The simulator's tick loop mixes per-device keys with constants built inside the mapped
         # function, which shard_map's replication check rejects although the result is per device.
         shard = functools.partial(jax.shard_map, mesh=mesh, check_vma=False)
-        self.init = cpu_tuned_jit(shard(seeded(self.trainer.init), in_specs=replicated, out_specs=spec), init_options)
+        self.init = cpu_tuned_jit(shard(seeded(self.trainer.init), in_specs=replicated, out_specs=spec), RUN_ONCE)
         chunk_fn = over_seeds(lambda s: self.trainer.update_chunk(s, chunk))
         self.chunk = cpu_tuned_jit(shard(chunk_fn, in_specs=(spec,), out_specs=(spec, replicated)))
 
