@@ -1,8 +1,9 @@
-"""The talent-infused actor-critic: shapes, masking, the hybrid distribution, GCAPCN equivariance."""
+"""The talent-infused actor-critic: shapes, masking, the hybrid distribution, the decoder, GCAPCN equivariance."""
 
 import functools
 import math
 
+import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -18,6 +19,7 @@ from swarmjax.policy import (
     hybrid_entropy,
     hybrid_log_prob,
 )
+from swarmjax.policy.attention import AttentionDecoder, _Kernel
 
 U, G, B, A = 3, 2, 5, 4
 E = 6  # batch of observations
@@ -118,6 +120,36 @@ def test_hybrid_log_prob_equals_direct_computation(model):
     normal_entropy = np.sum(np.log(sd) + 0.5 * math.log(2 * math.pi * math.e))
     np.testing.assert_allclose(entropy, cat_entropy + np.asarray(first) * normal_entropy, rtol=1e-5, atol=1e-5)
     assert bool(jnp.isfinite(jax.grad(lambda lg: hybrid_entropy(lg, talents, first).sum())(logits)).all())
+
+
+def test_attention_decoder_is_the_attention_model_computed_the_plain_way():
+    k_ctx, k_nodes, k_mask, k_init = jax.random.split(jax.random.PRNGKey(8), 4)
+    width, heads, clip = 16, 4, 10.0
+    context = jax.random.normal(k_ctx, (E, 6 * width))
+    nodes = jax.random.normal(k_nodes, (E, B, width))
+    mask = (jax.random.uniform(k_mask, (E, B)) > 0.3).at[0].set(False)  # row 0: no real building
+    decoder = AttentionDecoder(width, heads, clip)
+    params = decoder.init(k_init, context, nodes, mask)["params"]
+    got = decoder.apply({"params": params}, context, nodes, mask)
+
+    w = {name: np.asarray(p["kernel"], np.float64) for name, p in params.items()}
+    c, f, m = np.asarray(context, np.float64), np.asarray(nodes, np.float64), np.asarray(mask)
+    d = width // heads
+    q = np.einsum("ec,chd->ehd", c, w["query"])
+    keys, values = np.einsum("ebn,nhd->ebhd", f, w["key"]), np.einsum("ebn,nhd->ebhd", f, w["value"])
+    compat = np.where(m[:, None, :], np.einsum("ehd,ebhd->ehb", q, keys) / math.sqrt(d), -np.inf)
+    attn = np.exp(compat - compat.max(-1, keepdims=True, initial=-1e300))
+    total = attn.sum(-1, keepdims=True)
+    attn = np.divide(attn, total, out=np.zeros_like(attn), where=total > 0)  # no real building: no attention
+    glimpse = np.einsum("ehd,hdk->ek", np.einsum("ehb,ebhd->ehd", attn, values), w["combine"])
+    glimpse += np.asarray(params["combine"]["bias"], np.float64)
+    pointer = np.einsum("ebn,nk->ebk", f, w["pointer"])
+    want = clip * np.tanh(np.einsum("ek,ebk->eb", glimpse, pointer) / math.sqrt(width))
+    np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
+    # The weights are what the plain model's nn.DenseGeneral layers would have started from.
+    plain = nn.DenseGeneral((heads, d), use_bias=False).init(jax.random.PRNGKey(9), nodes)["params"]["kernel"]
+    mine = _Kernel((width, heads, d)).init(jax.random.PRNGKey(9))["params"]["kernel"]
+    np.testing.assert_array_equal(mine, plain)
 
 
 def test_gcapcn_is_permutation_equivariant():

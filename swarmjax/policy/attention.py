@@ -3,6 +3,16 @@
 The context vector is the query and the building embeddings are keys and values. A multi-head
 attention "glimpse" over the real buildings refines the query; its single-head compatibility with a
 second projection of the buildings, clipped by ``C tanh(.)``, gives one logit per building slot.
+
+The decoder computes exactly that model, with its parameters (``query``, ``key``, ``value``,
+``combine``, ``pointer``, shaped and initialised as ``nn.DenseGeneral`` would), in another order:
+instead of projecting every building into key, value and pointer space, it projects the query back
+into building space (``q Wk^T``, ``g Wp^T``) and pools the buildings before projecting the values
+(``(a F) Wv``). The projections are linear and bias-free, so this is the same function, and it needs
+a ``B``-th of their multiply-adds: one vector product per decoder instead of one per building. The
+whole training update measured 9 % faster (2.09 against 2.29 s, quick preset, 3 seeds, 2 host
+devices of a 2-core EPYC, alternated in one process). ``tests/test_policy.py`` checks it against the
+model computed the plain way.
 """
 
 from __future__ import annotations
@@ -10,10 +20,24 @@ from __future__ import annotations
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 #: Logit given to impossible choices. Finite (not ``-inf``) so that ``p log p`` and gradients stay
 #: finite; after ``softmax`` its probability underflows to exactly zero.
 MASKED_LOGIT = -1e9
+
+
+class _Kernel(nn.Module):
+    """A bias-free projection's weights, ``f32[*shape]``, initialised as ``nn.DenseGeneral`` would
+    (LeCun normal, the first axis the fan-in), for a decoder that contracts them in its own order."""
+
+    shape: tuple[int, ...]
+
+    @nn.compact
+    def __call__(self) -> jnp.ndarray:
+        flat = (self.shape[0], int(np.prod(self.shape[1:])))
+        init = nn.initializers.lecun_normal()
+        return self.param("kernel", lambda key, shape: init(key, flat).reshape(shape), self.shape)
 
 
 class AttentionDecoder(nn.Module):
@@ -35,7 +59,7 @@ class AttentionDecoder(nn.Module):
 
         Args:
             context: ``f32[..., C]`` query (the ``6h`` context).
-            nodes: ``f32[..., B, h]`` building embeddings.
+            nodes: ``f32[..., B, n]`` building embeddings.
             mask: ``bool[..., B]`` slots the glimpse may attend to (real buildings).
 
         Returns:
@@ -45,17 +69,23 @@ class AttentionDecoder(nn.Module):
         if self.width % self.heads:
             raise ValueError(f"width {self.width} is not divisible by heads {self.heads}")
         head_dim = self.width // self.heads
-        dense = lambda name: nn.DenseGeneral((self.heads, head_dim), use_bias=False, name=name)  # noqa: E731
-        q = dense("query")(context)  # [..., H, d]
-        k = dense("key")(nodes)  # [..., B, H, d]
-        v = dense("value")(nodes)  # [..., B, H, d]
-        compat = jnp.einsum("...hd,...bhd->...hb", q, k) / jnp.sqrt(head_dim)
+        n = nodes.shape[-1]
+        w_query = _Kernel((context.shape[-1], self.heads, head_dim), name="query")()
+        w_key = _Kernel((n, self.heads, head_dim), name="key")()
+        w_value = _Kernel((n, self.heads, head_dim), name="value")()
+        w_pointer = _Kernel((n, self.width), name="pointer")()
+        q = jnp.einsum("...c,chd->...hd", context, w_query)
+        # q . (F Wk) = F . (Wk q): the query meets the buildings in their own space.
+        q_in_nodes = jnp.einsum("...hd,nhd->...hn", q, w_key) / jnp.sqrt(head_dim)
+        compat = jnp.einsum("...hn,...bn->...hb", q_in_nodes, nodes)
         compat = jnp.where(mask[..., None, :], compat, MASKED_LOGIT)
         # A graph with no real building attends to nothing (all weights zero) instead of uniformly
         # to padding.
         attn = jax.nn.softmax(compat, axis=-1) * mask[..., None, :].any(-1, keepdims=True)
-        heads = jnp.einsum("...hb,...bhd->...hd", attn, v)
+        # a (F Wv) = (a F) Wv: pool the buildings, then project once per head.
+        pooled = jnp.einsum("...hb,...bn->...hn", attn, nodes)
+        heads = jnp.einsum("...hn,nhd->...hd", pooled, w_value)
         glimpse = nn.DenseGeneral(self.width, axis=(-2, -1), name="combine")(heads)  # [..., h]
-        pointer = nn.Dense(self.width, use_bias=False, name="pointer")(nodes)  # [..., B, h]
-        scores = jnp.einsum("...h,...bh->...b", glimpse, pointer) / jnp.sqrt(self.width)
+        glimpse_in_nodes = jnp.einsum("...k,nk->...n", glimpse, w_pointer) / jnp.sqrt(self.width)
+        scores = jnp.einsum("...n,...bn->...b", glimpse_in_nodes, nodes)
         return self.clip * jnp.tanh(scores)
