@@ -11,6 +11,11 @@ AMD EPYC with jax 0.10, quick preset, 3 seeds on 2 host devices, levels alternat
 - :data:`RUN_ONCE` (level 0), for programs that run once (the training init): it compiled in
   23.5-24.7 s at level 3 against 17.7-19.1 s at level 2; a later A/B (30-scenario bank) gave
   13.1-13.5 s at level 2 against 8.3-9.7 s at level 0, and 0.07 s instead of 0.03 s to run.
+- :data:`YNNPACK_FUSIONS` in :data:`FAST_COMPILE`: XLA hands the dots, elementwise ops and
+  reductions that YNNPACK supports to that library. An update ran 4-14 % faster (1.89 against
+  2.09 s, 1.93 against 2.25 s and 1.68 against 1.75 s: medians of 5-6 chunks of the two programs
+  alternated in one process, three processes) and compiled no slower; its losses equal the
+  default program's to float rounding.
 
 The options apply to the programs built with :func:`cpu_tuned_jit`, never to the rest of a process.
 Other backends compile without them. An XLA that no longer knows an option compiles without it from
@@ -23,11 +28,18 @@ from typing import Any, Callable
 
 import jax
 
+#: XLA's YNNPACK library for the matmuls, elementwise ops and reductions it supports (off by default).
+YNNPACK_FUSIONS = ",".join(f"LIBRARY_FUSION_TYPE_{kind}" for kind in ("DOT", "ELTWISE", "REDUCE"))
+
 #: What programs that run many times (training updates, evaluation) compile with on a CPU.
-FAST_COMPILE = {"xla_backend_optimization_level": 2}
+FAST_COMPILE = {"xla_backend_optimization_level": 2, "xla_cpu_experimental_ynn_fusion_type": YNNPACK_FUSIONS}
 
 #: What programs that run once per job (the training init) compile with on a CPU.
 RUN_ONCE = {"xla_backend_optimization_level": 0}
+
+
+#: What XLA says when it does not know an option, or one of an option's values.
+UNKNOWN_OPTION = ("No such compile option", "While setting option")
 
 
 class cpu_tuned_jit:  # noqa: N801 - used like the jax.jit it wraps
@@ -50,7 +62,7 @@ class cpu_tuned_jit:  # noqa: N801 - used like the jax.jit it wraps
         try:
             return jitted(*args, **kwargs)
         except Exception as err:
-            if jitted is not self._tuned or "compile option" not in str(err):
+            if jitted is not self._tuned or not any(text in str(err) for text in UNKNOWN_OPTION):
                 raise
             self._tuned = None
             return self._plain(*args, **kwargs)
