@@ -1,11 +1,20 @@
-"""cpu_tuned_jit: the CPU options change speed, not results, and an option XLA refuses is dropped."""
+"""``cpu_tuned_jit``: compiled with its options at the top level, plain inside another trace; the
+options change speed, not results; an option XLA refuses is dropped."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from swarmjax._compile import FAST_COMPILE, cpu_tuned_jit
+from swarmjax._compile import cpu_tuned_jit
+
+
+def test_works_inside_eval_shape_and_an_outer_jit():
+    # JAX refuses compiler options on a nested jit; the abstract state of a run is an eval_shape.
+    double = cpu_tuned_jit(lambda x: 2.0 * x)
+    assert jax.eval_shape(double, jnp.ones(3)).shape == (3,)
+    np.testing.assert_array_equal(jax.jit(lambda x: double(x) + 1.0)(jnp.ones(2)), [3.0, 3.0])
+    np.testing.assert_array_equal(double(jnp.ones(2)), [2.0, 2.0])
 
 
 def mlp_loss(w, x):
@@ -15,7 +24,9 @@ def mlp_loss(w, x):
 def test_tuned_program_computes_what_plain_jit_computes():
     w, x = jax.random.normal(jax.random.PRNGKey(0), (32, 32)), jax.random.normal(jax.random.PRNGKey(1), (256, 32))
     grad = jax.grad(mlp_loss)
-    np.testing.assert_allclose(cpu_tuned_jit(grad, FAST_COMPILE)(w, x), jax.jit(grad)(w, x), rtol=1e-5, atol=1e-7)
+    tuned = cpu_tuned_jit(grad)
+    np.testing.assert_allclose(tuned(w, x), jax.jit(grad)(w, x), rtol=1e-5, atol=1e-7)
+    assert tuned._tuned is not None  # the options were accepted, not dropped
 
 
 @pytest.mark.parametrize(
@@ -28,6 +39,7 @@ def test_an_option_xla_refuses_is_dropped_for_good(options):
 
 
 def test_other_errors_are_not_swallowed():
-    fn = cpu_tuned_jit(lambda x: jnp.ones(3) @ x, FAST_COMPILE)
+    fn = cpu_tuned_jit(lambda x: jnp.ones(3) @ x)
     with pytest.raises(TypeError):
         fn(jnp.ones(4))
+    assert fn._tuned is not None
