@@ -12,7 +12,7 @@ from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import sample_bank
 from swarmjax.scenario.generator import BankGenerator, ScenarioRanges
-from swarmjax.study.evaluate import METRICS, Entrant, evaluate, evaluate_entrants
+from swarmjax.study.evaluate import METRICS, Entrant, evaluate, evaluate_entrants, interval95
 
 
 @pytest.fixture(scope="module")
@@ -41,6 +41,14 @@ def test_evaluate_reports_metrics_with_intervals(setup):
         if result[metric] is not None and low is not None:
             assert low <= result[metric] + 1e-9 and result[metric] <= high + 1e-9
     assert result["decisions_mean"] > 1
+
+
+def test_interval_is_the_student_t_interval_and_absent_below_two_seeds():
+    low, high = interval95([0.6, 0.7, 0.8])
+    half = 4.303 * 0.1 / np.sqrt(3)  # t(0.975, 2 dof) x sample std / sqrt(n)
+    np.testing.assert_allclose([low, high], [0.7 - half, 0.7 + half], rtol=1e-3)
+    assert interval95([0.7]) == [None, None] and interval95([]) == [None, None]
+    assert interval95([0.7, float("nan")]) == [None, None]
 
 
 def test_policies_tested_together_meet_what_each_meets_alone(setup):

@@ -37,3 +37,10 @@ def test_rerun_reuses_every_stage(study):
     lines = []
     assert run_codesign(out, cfg, log=lines.append) == report
     assert all("reused" in line for line in lines) and len(lines) == 6
+
+
+def test_one_training_seed_gets_no_interval_and_no_claim_of_one(study):
+    _, _, report = study
+    assert report["codesign"]["ci95"]["success_rate"] == [None, None]
+    assert "one training seed each (no interval over seeds)" in report["effect"]
+    assert "do not overlap" not in report["effect"]

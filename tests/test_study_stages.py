@@ -1,11 +1,12 @@
 """Resumable studies: finished stages are reused, a failure names its stage and keeps earlier work."""
 
 import json
+import os
 
 import pytest
 
 from swarmjax.errors import SwarmjaxError
-from swarmjax.study.stages import Stage, run_stages
+from swarmjax.study.stages import ATTEMPT, Stage, run_stages
 
 
 def _stages(calls, fail_at=None):
@@ -45,3 +46,22 @@ def test_other_configuration_is_refused(tmp_path):
     with pytest.raises(SwarmjaxError, match="another configuration"):
         run_stages(tmp_path, [], {"preset": "paper"}, log=lambda s: None)
     assert json.loads((tmp_path / "study.json").read_text()) == {"preset": "quick"}
+
+
+def test_a_killed_stage_counts_the_time_up_to_its_last_write(tmp_path):
+    """A stage killed after 40 s of kept work and then re-run reports those 40 s in its time."""
+
+    def killed(folder, results):
+        started = json.loads((folder / ATTEMPT).read_text())["started"]
+        (folder / "checkpoint").write_text("kept work")
+        os.utime(folder / "checkpoint", (started + 40.0, started + 40.0))
+        raise KeyboardInterrupt  # not an Exception: a kill, which run_stages does not catch
+
+    with pytest.raises(KeyboardInterrupt):
+        run_stages(tmp_path, [Stage("t", "T", killed)], {}, log=lambda s: None)
+    lines = []
+    res = run_stages(tmp_path, [Stage("t", "T", lambda folder, results: {})], {}, log=lines.append)
+    (earlier,) = res["t"]["earlier_attempts_s"]
+    assert earlier == pytest.approx(40.0, abs=0.5)
+    assert 40.0 <= res["t"]["seconds"] < 45.0 and "over 2 attempts" in lines[-1]
+    assert json.loads((tmp_path / "t" / "done.json").read_text()) == res["t"]

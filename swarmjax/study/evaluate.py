@@ -236,12 +236,11 @@ def evaluate_entrants(
 
 
 def interval95(values: list[float]) -> list[float | None]:
-    """95 % Student-t interval of the mean of ``values`` (a point interval for one value)."""
+    """95 % Student-t interval of the mean of ``values``; ``[None, None]`` below two values (one
+    seed says nothing about the spread between seeds, so it gets no interval rather than a point)."""
     v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=np.float64)
-    if v.size == 0:
+    if v.size < 2:
         return [None, None]
-    if v.size == 1:
-        return [float(v[0]), float(v[0])]
     half = _T975.get(v.size - 1, 1.96) * v.std(ddof=1) / math.sqrt(v.size)
     return [float(v.mean() - half), float(v.mean() + half)]
 

@@ -122,7 +122,10 @@ def effect_statement(codesign: dict, fixed: dict) -> str:
     c_lo, _ = codesign["ci95"]["success_rate"]
     _, f_hi = fixed["ci95"]["success_rate"]
     diff = 100 * (c - f)
-    if c_lo is not None and f_hi is not None and c_lo > f_hi:
+    if c_lo is None or f_hi is None:
+        side = "ahead of" if c > f else "NOT ahead of"
+        verdict = f"co-design is {side} the fixed design, from one training seed each (no interval over seeds)"
+    elif c_lo > f_hi:
         verdict = "co-design beats the fixed design, and the 95 % intervals over seeds do not overlap"
     elif c > f:
         verdict = "co-design is ahead of the fixed design, but the 95 % intervals over seeds overlap"

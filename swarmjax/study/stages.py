@@ -5,18 +5,26 @@ JSON-serialisable, such as paths of what it wrote and measured timings). Re-runn
 same ``DIR`` and the same configuration reuses finished stages; a different configuration is an
 error rather than a silent mix of two studies. A stage that fails is named in the error, and
 what earlier stages wrote stays where it is.
+
+A stage's ``seconds`` count every attempt at it, so a study killed and re-run reports what its
+results cost, not only the last attempt: each attempt notes its start in ``<stage>/attempt.json``,
+and a later attempt credits the earlier one with the time up to the last file it wrote (the work
+it kept; what it did after its last write is redone and counted once).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import write_json
+
+ATTEMPT = "attempt.json"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,6 +74,7 @@ def run_stages(
             continue
         log(f"{prefix} ...")
         folder.mkdir(parents=True, exist_ok=True)
+        earlier = _start_attempt(folder)
         t0 = time.perf_counter()
         try:
             summary = stage.run(folder, results)
@@ -75,8 +84,23 @@ def run_stages(
             raise SwarmjaxError(
                 f"stage {stage.name!r} failed with {type(err).__name__}: {err} (earlier stages are kept in {root})"
             ) from err
-        summary = dict(summary, seconds=time.perf_counter() - t0)
+        summary = dict(summary, seconds=time.perf_counter() - t0 + sum(earlier))
+        if earlier:
+            summary["earlier_attempts_s"] = earlier
         write_json(done, summary)
         results[stage.name] = summary
-        log(f"{prefix}: {summary['seconds']:.1f} s")
+        attempts = f" over {len(earlier) + 1} attempts" if earlier else ""
+        log(f"{prefix}: {summary['seconds']:.1f} s{attempts}")
     return results
+
+
+def _start_attempt(folder: Path) -> list[float]:
+    """Record a new attempt at the stage in ``folder``; returns the seconds of the earlier ones."""
+    note = folder / ATTEMPT
+    earlier: list[float] = []
+    if note.exists():
+        previous = json.loads(note.read_text())
+        kept = [os.path.getmtime(f) for f in folder.rglob("*") if f.is_file() and f != note]
+        earlier = list(previous["earlier_s"]) + [max(0.0, max(kept, default=previous["started"]) - previous["started"])]
+    write_json(note, {"started": time.time(), "earlier_s": earlier})
+    return earlier
