@@ -5,6 +5,7 @@ Writes ``OUT/ablations.json``, ``OUT/ablations.md`` and ``OUT/fig_ablations.png`
 
     python experiments/ablations.py --preset quick --seeds 3 --out results/ablations
     python experiments/ablations.py --variants codesign,mlp_encoder --transfers kotka --out /tmp/abl
+    python experiments/ablations.py --variants codesign --transfers '' --set num_steps=16 --out /tmp/sweep
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import sys
 
 from swarmjax.devices import parse_devices
 from swarmjax.errors import SwarmjaxError
-from swarmjax.study.ablations import TRANSFERS, VARIANTS, AblationConfig, run_ablations
+from swarmjax.study.ablations import TRANSFERS, VARIANTS, AblationConfig, parse_overrides, run_ablations
 from swarmjax.train.config import preset
 
 
@@ -27,15 +28,22 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--episodes", type=int, default=250)
     parser.add_argument("--steps", type=int, help="training decisions per seed (default: the preset's)")
+    parser.add_argument("--seed", type=int, default=0, help="base PRNG seed")
+    parser.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="FIELD=VALUE",
+        help="a TrainConfig field for every variant (repeatable), e.g. --set lr=5e-4",
+    )
     parser.add_argument("--devices", default="auto", help="devices per training: N or auto (one per CPU core)")
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
     split = lambda text: tuple(v for v in text.split(",") if v)  # noqa: E731
     try:
+        overrides = parse_overrides(args.overrides)
         cfg = AblationConfig(
             preset=args.preset, variants=split(args.variants), transfers=split(args.transfers),
             map_path=args.map_path, seeds=args.seeds, episodes=args.episodes, steps=args.steps,
-            devices=parse_devices(args.devices, preset(args.preset).num_envs),
+            overrides=overrides, seed=args.seed,
+            devices=parse_devices(args.devices, preset(args.preset, **dict(overrides)).num_envs),
         )
         table = run_ablations(args.out, cfg)
     except SwarmjaxError as err:

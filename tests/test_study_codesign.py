@@ -5,6 +5,7 @@ import json
 import pytest
 
 from swarmjax.study.codesign import StudyConfig, run_codesign
+from swarmjax.study.report import paper_comparison
 
 TIMING_KEYS = {"pareto", "train_codesign", "train_fixed", "finalize", "evaluate", "total"}
 EVAL_KEYS = {"episodes", "success_rate", "reward_mean", "survival_rate", "completion_time_s", "ci95"}
@@ -44,3 +45,41 @@ def test_one_training_seed_gets_no_interval_and_no_claim_of_one(study):
     assert report["codesign"]["ci95"]["success_rate"] == [None, None]
     assert "one training seed each (no interval over seeds)" in report["effect"]
     assert "do not overlap" not in report["effect"]
+
+
+def test_the_report_sets_the_study_beside_the_papers_numbers(study):
+    out, cfg, report = study
+    assert report["training"]["codesign"]["decisions"] == cfg.steps * cfg.seeds
+    assert report["training"]["codesign"]["episodes"] > 0
+    rows = {row["quantity"]: row for row in report["against_paper"]}
+    assert rows["co-design success rate (test bank)"] == {
+        "quantity": "co-design success rate (test bank)", "paper": "82 %",
+        "swarmjax": f"{100 * report['codesign']['success_rate']:.1f} %",
+    }
+    further = report["talents"]["range_m"] > report["fixed_talents"]["range_m"]
+    assert ("range +" in rows["learned talents against the fixed design"]["swarmjax"]) == further
+    assert "## Against the paper" in (out / "report.md").read_text()
+
+
+def _summary(success, talents):
+    return {"success_rate": success, "talents": dict(zip(("search_speed", "cruise_speed_mps", "range_m"), talents))}
+
+
+@pytest.mark.parametrize("codesign_talents, verdicts", [
+    ((0.3, 24.0, 12_000.0), ("as the paper",) * 3),  # the paper's design: further, slower, a lighter sensor
+    ((0.9, 31.0, 4_000.0), ("unlike the paper",) * 3),
+])
+def test_the_talent_row_says_which_way_each_talent_moved_from_the_fixed_design(codesign_talents, verdicts):
+    c, f = _summary(0.7, codesign_talents), _summary(0.6, (0.6, 30.0, 5_000.0))
+    report = {
+        "codesign": c, "fixed": f, "talents": c["talents"], "fixed_talents": f["talents"],
+        "training": {"codesign": {"episodes": 1_000, "decisions": 9_000}},
+        "timings_s": {"train_codesign": 9.0, "total": 36.0},
+    }
+    rows = {row["quantity"]: row["swarmjax"] for row in paper_comparison(report)}
+    moves = rows["learned talents against the fixed design"].split(", ")
+    assert [m.split("(")[1].rstrip(")") for m in moves] == list(verdicts)
+    assert rows["co-design minus fixed"] == "+10.0 points"
+    assert rows["training time per episode"] == "9.00 ms"
+    assert rows["training time per decision"].startswith("1.00 ms (192x faster)")
+    assert rows["whole study"] == "36.0 s (16010x faster)"

@@ -30,15 +30,6 @@ from swarmjax.errors import SwarmjaxError
 from swarmjax.io import write_json
 from swarmjax.study.stages import Stage, run_stages
 
-#: Stage times of the paper's study (section 5.E), seconds.
-PAPER_SECONDS = {
-    "pareto": 6.7 * 60 + 3.5,
-    "train_codesign": 160 * 3600.0,
-    "finalize": 110.8,
-    "total": 160.1 * 3600.0,
-}
-
-
 @dataclasses.dataclass(frozen=True)
 class StudyConfig:
     """What a co-design study runs.
@@ -185,7 +176,7 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
 def _stage_report(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     from swarmjax.study.report import write_report
 
-    return write_report(folder.parent, cfg, results, paper_seconds=PAPER_SECONDS)
+    return write_report(folder.parent, cfg, results)
 
 
 def codesign_stages(cfg: StudyConfig) -> list[Stage]:

@@ -41,22 +41,13 @@ from swarmjax.design import nsga2, quadcopter
 from swarmjax.env.types import TALENT_NAMES, EnvParams
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path, write_json, write_text
+from swarmjax.study import paper
 from swarmjax.study.evaluate import rollout, summarize
 from swarmjax.study.report import fmt, pyplot, save_figure
 from swarmjax.study.stages import Stage, run_stages
 from swarmjax.train.config import TrainConfig, preset
 from swarmjax.train.ppo import Trainer, TrainState, make_trainer
 from swarmjax.train.run import best_seed, default_chunk, greedy_action, training_env
-
-#: The paper's estimate of one nested NSGA-II run (section 5.E), hours, and the protocol behind it.
-PAPER_NESTED_HOURS = 2333.0
-PAPER_PROTOCOL = {"population": 120, "generations": 40, "episodes_per_design": 20_000}
-#: The paper's measured cost of one training episode (20 PyBullet envs, SB3), seconds.
-PAPER_SECONDS_PER_EPISODE = 10.47
-#: The paper's co-design study, hours (section 5.E), for the ratio the paper reports (about 14x).
-PAPER_CODESIGN_HOURS = 160.1
-#: Decisions (PPO steps) of the paper's co-design training, and the episodes they made (section 5.B).
-PAPER_CODESIGN_STEPS, PAPER_CODESIGN_EPISODES = 3_000_000, 55_000
 
 OPTIMIZERS = ("nsga2", "ga")
 #: Objective values of a design that was not trained (infeasible): the worst a trained design can
@@ -687,30 +678,30 @@ def paper_protocol_cost(
         ``codesign_training_hours_this_machine`` (3M decisions at the same rate) and the ratios,
         next to the paper's 2333 h.
     """
-    designs = PAPER_PROTOCOL["population"] * PAPER_PROTOCOL["generations"]
-    decisions = PAPER_PROTOCOL["episodes_per_design"] * decisions_per_episode
-    paper_decisions = PAPER_PROTOCOL["episodes_per_design"] * PAPER_CODESIGN_STEPS / PAPER_CODESIGN_EPISODES
+    designs = paper.NESTED_PROTOCOL["population"] * paper.NESTED_PROTOCOL["generations"]
+    decisions = paper.NESTED_PROTOCOL["episodes_per_design"] * decisions_per_episode
+    paper_decisions = paper.NESTED_PROTOCOL["episodes_per_design"] * paper.CODESIGN_STEPS / paper.CODESIGN_EPISODES
     per_design_s = decisions / design_steps_per_s + other_s_per_design
     nested_h = designs * per_design_s / 3600.0
-    codesign_h = PAPER_CODESIGN_STEPS / design_steps_per_s / 3600.0
+    codesign_h = paper.CODESIGN_STEPS / design_steps_per_s / 3600.0
     return {
         "decisions_per_episode": decisions_per_episode,
         "design_steps_per_s": design_steps_per_s,
         "paper_protocol": {
-            **PAPER_PROTOCOL, "designs": designs, "decisions_per_design": decisions,
+            **paper.NESTED_PROTOCOL, "designs": designs, "decisions_per_design": decisions,
             "paper_decisions_per_design": paper_decisions,
         },
         "seconds_per_design": per_design_s,
-        "hours_per_generation": PAPER_PROTOCOL["population"] * per_design_s / 3600.0,
+        "hours_per_generation": paper.NESTED_PROTOCOL["population"] * per_design_s / 3600.0,
         "hours_this_machine": nested_h,
         "hours_this_machine_paper_decisions": designs
         * (paper_decisions / design_steps_per_s + other_s_per_design)
         / 3600.0,
-        "paper_estimate_hours": PAPER_NESTED_HOURS,
-        "paper_seconds_per_episode": PAPER_SECONDS_PER_EPISODE,
+        "paper_estimate_hours": paper.NESTED_HOURS,
+        "paper_seconds_per_episode": paper.SECONDS_PER_EPISODE,
         "codesign_training_hours_this_machine": codesign_h,
         "nested_over_codesign": nested_h / codesign_h,
-        "paper_nested_over_codesign": PAPER_NESTED_HOURS / PAPER_CODESIGN_HOURS,
+        "paper_nested_over_codesign": paper.NESTED_HOURS / paper.CODESIGN_HOURS,
     }
 
 
@@ -1024,7 +1015,7 @@ def _markdown(r: dict, history: list[dict]) -> str:
     else:
         pp = cm["paper_protocol"]
         # The paper counts one design's training as its generation's wall time (all 120 in parallel).
-        paper_generation_s = pp["episodes_per_design"] * PAPER_SECONDS_PER_EPISODE
+        paper_generation_s = pp["episodes_per_design"] * paper.SECONDS_PER_EPISODE
         lines += [
             f"Measured: {cm['decisions_per_episode']:.1f} decisions per training episode; "
             f"{cm['design_steps_per_s']:,.0f} decisions/s per design with {cm['measured_population']} designs per vmap "
@@ -1037,12 +1028,12 @@ def _markdown(r: dict, history: list[dict]) -> str:
             f"| one generation ({pp['population']} designs) | {_duration(3600 * cm['hours_per_generation'])} | "
             f"{_duration(paper_generation_s)} (all 120 in parallel, 240 threads) |",
             f"| one nested run ({pp['population']} x {pp['generations']}) | **{cm['hours_this_machine']:,.0f} h** | "
-            f"**{PAPER_NESTED_HOURS:,.0f} h** |",
+            f"**{paper.NESTED_HOURS:,.0f} h** |",
             f"| the same at the paper's episode length ({pp['paper_decisions_per_design']:,.0f} decisions/design) | "
-            f"{cm['hours_this_machine_paper_decisions']:,.0f} h | {PAPER_NESTED_HOURS:,.0f} h |",
+            f"{cm['hours_this_machine_paper_decisions']:,.0f} h | {paper.NESTED_HOURS:,.0f} h |",
             f"| co-design training (3M decisions), same rate | "
             f"{_duration(3600 * cm['codesign_training_hours_this_machine'])} "
-            f"| {PAPER_CODESIGN_HOURS:.0f} h (whole study) |",
+            f"| {paper.CODESIGN_HOURS:.0f} h (whole study) |",
             f"| nested / co-design | {cm['nested_over_codesign']:,.0f}x | {cm['paper_nested_over_codesign']:.1f}x |",
             "",
             "The paper's 2333 h assumes the 120 trainings of a generation run side by side on 240 threads; the "

@@ -12,6 +12,7 @@ import numpy as np
 
 from swarmjax.env.types import TALENT_NAMES
 from swarmjax.io import atomic_path, write_json, write_text
+from swarmjax.study import paper
 
 #: Test metrics drawn in the results figure (paper Fig. 9): key, label.
 TEST_PANELS = (
@@ -84,7 +85,9 @@ def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
         ax.bar(names, heights, yerr=np.asarray(errs).T, capsize=4, color=[POLICY_COLORS[n] for n in names])
         ax.set_title(label, fontsize=9)
         ax.tick_params(axis="x", labelsize=8)
-    fig.suptitle("Test bank: 40 handcrafted scenarios (95 % intervals over seeds)")
+    with_intervals = any(low is not None for e in evaluations.values() for low, _ in e["ci95"].values())
+    note = "95 % intervals over seeds" if with_intervals else "one seed: no intervals"
+    fig.suptitle(f"Test bank: 40 handcrafted scenarios ({note})")
     fig.tight_layout()
     return save_figure(fig, path)
 
@@ -131,10 +134,58 @@ def effect_statement(codesign: dict, fixed: dict) -> str:
         verdict = "co-design is ahead of the fixed design, but the 95 % intervals over seeds overlap"
     else:
         verdict = "co-design does NOT beat the fixed design here"
-    return f"Success rate {100 * c:.1f} % (co-design) vs {100 * f:.1f} % (fixed), {diff:+.1f} points: {verdict}. The paper: 82 % vs 61 % (+21 points)."
+    pc, pf = (100 * paper.SUCCESS[k] for k in ("codesign", "fixed"))
+    return (
+        f"Success rate {100 * c:.1f} % (co-design) vs {100 * f:.1f} % (fixed), {diff:+.1f} points: {verdict}. "
+        f"The paper: {pc:.0f} % vs {pf:.0f} % ({pc - pf:+.0f} points)."
+    )
 
 
-def write_report(root: Path, cfg, results: dict[str, Any], *, paper_seconds: dict[str, float]) -> dict:
+#: How each talent's difference from the fixed design reads in words: unit scale, unit, name.
+_TALENT_WORDS = {"range_m": (1e-3, "km", "range"), "cruise_speed_mps": (1.0, "m/s", "cruise speed"),
+                 "search_speed": (1.0, "", "search speed")}
+
+
+def paper_comparison(report: dict[str, Any]) -> list[dict[str, str]]:
+    """The study next to the paper, quantity by quantity (``report.json``'s ``against_paper``).
+
+    Each row: ``quantity``, ``paper`` (what it reports), ``swarmjax`` (this study) and, for the
+    talents, whether each moved the paper's way from the fixed design.
+    """
+    c, f = report["codesign"]["success_rate"], report["fixed"]["success_rate"]
+    pc, pf = paper.SUCCESS["codesign"], paper.SUCCESS["fixed"]
+    moves = []
+    for name, sign in paper.LEARNED_TALENT_DIRECTION.items():
+        scale, unit, words = _TALENT_WORDS[name]
+        delta = report["talents"][name] - report["fixed_talents"][name]
+        agrees = "as the paper" if delta * sign > 0 else "unlike the paper"
+        moves.append(f"{words} {scale * delta:+.2f}{' ' + unit if unit else ''} ({agrees})")
+    paper_moves = ", ".join(
+        f"{_TALENT_WORDS[n][2]} {'up' if sign > 0 else 'down'}" for n, sign in paper.LEARNED_TALENT_DIRECTION.items()
+    )
+    episodes, decisions = (report["training"]["codesign"][k] for k in ("episodes", "decisions"))
+    train_s, total_s = report["timings_s"]["train_codesign"], report["timings_s"]["total"]
+    paper_decision_s = paper.STAGE_SECONDS["train_codesign"] / paper.CODESIGN_STEPS
+    return [
+        {"quantity": "co-design success rate (test bank)", "paper": f"{100 * pc:.0f} %",
+         "swarmjax": f"{100 * c:.1f} %"},
+        {"quantity": "fixed-design success rate", "paper": f"{100 * pf:.0f} %", "swarmjax": f"{100 * f:.1f} %"},
+        {"quantity": "co-design minus fixed", "paper": f"{100 * (pc - pf):+.0f} points",
+         "swarmjax": f"{100 * (c - f):+.1f} points"},
+        {"quantity": "learned talents against the fixed design", "paper": paper_moves, "swarmjax": ", ".join(moves)},
+        {"quantity": "co-design training episodes (all seeds)", "paper": f"{paper.CODESIGN_EPISODES:,}",
+         "swarmjax": f"{episodes:,}"},
+        {"quantity": "training time per episode", "paper": f"{paper.SECONDS_PER_EPISODE} s",
+         "swarmjax": f"{1e3 * train_s / max(episodes, 1):.2f} ms"},
+        # The paper's episodes run about 55 decisions, ours about 9: per decision is the fair rate.
+        {"quantity": "training time per decision", "paper": f"{1e3 * paper_decision_s:.0f} ms",
+         "swarmjax": f"{1e3 * train_s / decisions:.2f} ms ({paper_decision_s * decisions / train_s:.0f}x faster)"},
+        {"quantity": "whole study", "paper": _hours(paper.STAGE_SECONDS["total"]),
+         "swarmjax": f"{_hours(total_s)} ({paper.STAGE_SECONDS['total'] / total_s:.0f}x faster)"},
+    ]
+
+
+def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     """Write ``report.json``, ``report.md`` and the figures into ``root``; returns the summary."""
     from swarmjax.bench.common import device_info
     from swarmjax.design.pareto import load_pareto
@@ -174,15 +225,28 @@ def write_report(root: Path, cfg, results: dict[str, Any], *, paper_seconds: dic
         "fixed_morphology": fin["fixed"]["design"],
         "finalize_error": {k: fin[k]["error"] for k in fin},
         "timings_s": timings,
-        "paper_timings_s": paper_seconds,
+        "paper_timings_s": paper.STAGE_SECONDS,
+        "training": {mode: _training_totals(root / f"train_{mode}") for mode in ("codesign", "fixed")},
         "figures": figures,
         "config": dataclasses.asdict(cfg),
         "device": device,
         "effect": effect_statement(ev["codesign"], ev["fixed"]),
     }
+    report["against_paper"] = paper_comparison(report)
     write_json(root / "report.json", report)
     write_text(root / "report.md", _markdown(report, results))
     return {"report": str(root / "report.json"), "figures": figures}
+
+
+def _training_totals(run: Path) -> dict[str, int]:
+    """Decisions taken and episodes ended in a training run, over all its seeds (its ``metrics.jsonl``)."""
+    from swarmjax.train.progress import read_rows
+
+    rows = read_rows(run / "metrics.jsonl")
+    last_steps: dict[int, int] = {}
+    for row in rows:
+        last_steps[row["seed"]] = max(last_steps.get(row["seed"], 0), int(row["env_steps"]))
+    return {"decisions": sum(last_steps.values()), "episodes": int(sum(row["episodes"] for row in rows))}
 
 
 def _markdown(r: dict, results: dict) -> str:
@@ -272,4 +336,7 @@ def _markdown(r: dict, results: dict) -> str:
     for label, ours, theirs in rows:
         lines.append(f"| {label} | {_hours(ts[ours])} | {_hours(ps[theirs]) if theirs else 'not reported'} |")
     lines += ["", f"Total speed-up over the paper's {_hours(ps['total'])}: {ps['total'] / ts['total']:.0f}x.", ""]
+    lines += ["## Against the paper", "", "| | paper | swarmjax |", "|---|---|---|"]
+    lines += [f"| {row['quantity']} | {row['paper']} | {row['swarmjax']} |" for row in r["against_paper"]]
+    lines.append("")
     return "\n".join(lines)

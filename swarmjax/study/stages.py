@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -100,7 +99,7 @@ def _start_attempt(folder: Path) -> list[float]:
     earlier: list[float] = []
     if note.exists():
         previous = json.loads(note.read_text())
-        kept = [os.path.getmtime(f) for f in folder.rglob("*") if f.is_file() and f != note]
+        kept = [f.stat().st_mtime for f in folder.rglob("*") if f.is_file() and f != note]
         earlier = list(previous["earlier_s"]) + [max(0.0, max(kept, default=previous["started"]) - previous["started"])]
     write_json(note, {"started": time.time(), "earlier_s": earlier})
     return earlier

@@ -1,0 +1,55 @@
+"""The experiment scripts: the ablation sweep's ``--set`` overrides (typed, checked) and clear refusals."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from swarmjax.errors import SwarmjaxError
+from swarmjax.study.ablations import AblationConfig, parse_overrides
+
+EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
+
+
+def test_overrides_take_their_fields_types_and_reach_every_variant():
+    overrides = parse_overrides(["num_steps=16", "lr=5e-4", "anneal_lr=False", "encoder=mlp"])
+    assert overrides == (("num_steps", 16), ("lr", 5e-4), ("anneal_lr", False), ("encoder", "mlp"))
+    cfg = AblationConfig(variants=("codesign", "fixed_talents"), transfers=(), overrides=overrides)
+    for variant in cfg.variants:
+        train = cfg.train_config(variant)
+        assert (train.num_steps, train.lr, train.anneal_lr, train.encoder) == (16, 5e-4, False, "mlp")
+    assert cfg.train_config("fixed_talents").mode == "fixed"
+
+
+@pytest.mark.parametrize(
+    "assignment, message",
+    [("num_step=16", "TrainConfig field"), ("num_steps", "FIELD=VALUE"), ("num_steps=1.5", "wants a int"),
+     ("anneal_lr=yes", "wants a bool")],
+)
+def test_bad_overrides_are_refused_by_name(assignment, message):
+    with pytest.raises(SwarmjaxError, match=message):
+        parse_overrides([assignment])
+
+
+def test_the_script_refuses_a_bad_override_with_one_line_and_writes_nothing(tmp_path):
+    out = tmp_path / "sweep"
+    proc = subprocess.run(
+        [sys.executable, str(EXPERIMENTS / "ablations.py"), "--variants", "codesign", "--transfers", "", "--set", "num_steps=0",
+         "--out", str(out)],
+        capture_output=True, text=True,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == ["error: TrainConfig.num_steps must be at least 1, got 0"]
+    assert not out.exists()
+
+
+def test_the_paper_reproduction_refuses_a_bad_seed_count_before_running_anything(tmp_path):
+    out = tmp_path / "paper"
+    proc = subprocess.run(
+        [sys.executable, str(EXPERIMENTS / "paper_reproduction.py"), "--seeds", "0", "--out", str(out)],
+        capture_output=True, text=True,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == ["error: need at least one seed and one episode, got 0 and 250"]
+    assert not out.exists()
