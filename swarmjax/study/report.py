@@ -179,7 +179,8 @@ def paper_comparison(report: dict[str, Any]) -> list[dict[str, str]]:
          "swarmjax": f"{1e3 * train_s / max(episodes, 1):.2f} ms"},
         # The paper's episodes run about 55 decisions, ours about 9: per decision is the fair rate.
         {"quantity": "training time per decision", "paper": f"{1e3 * paper_decision_s:.0f} ms",
-         "swarmjax": f"{1e3 * train_s / decisions:.2f} ms ({paper_decision_s * decisions / train_s:.0f}x faster)"},
+         "swarmjax": f"{1e3 * train_s / max(decisions, 1):.2f} ms "
+                     f"({paper_decision_s * decisions / train_s:.0f}x faster)"},
         {"quantity": "whole study", "paper": _hours(paper.STAGE_SECONDS["total"]),
          "swarmjax": f"{_hours(total_s)} ({paper.STAGE_SECONDS['total'] / total_s:.0f}x faster)"},
     ]
