@@ -1,7 +1,7 @@
 """What the paper reports, in one place: the numbers every swarmjax study is measured against.
 
-Sections of ``talent-codesign-swarm.tex``: 5.B (training), 5.C (MDPSO), 5.D (the fixed design),
-5.E (cost and the nested estimate), 5.F (the test bank).
+Sections of ``talent-codesign-swarm.tex``: 5.B (training), 5.C (MDPSO), 5.D (the fixed design and
+the test bank), 5.E (cost and the nested estimate).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ STAGE_SECONDS = {
     "finalize": 110.8,
     "total": 160.1 * 3600.0,
 }
-#: Test success on the 40 handcrafted scenarios, 250 episodes per policy (section 5.F).
+#: Test success on the 40 handcrafted scenarios, 250 episodes per policy (section 5.D).
 SUCCESS = {"codesign": 0.82, "fixed": 0.61}
 #: How the paper's learned talents differ from the fixed design's (section 5.B: "higher range, lower
 #: speed, and lower search speed"; the fixed design trades range for both speeds, section 5.D).
