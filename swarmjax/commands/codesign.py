@@ -25,6 +25,7 @@ def register(sub) -> None:
 def _run(args: argparse.Namespace) -> int:
     from swarmjax.devices import parse_devices
     from swarmjax.study.codesign import StudyConfig, run_codesign
+    from swarmjax.study.report import comparison_text
     from swarmjax.train.config import preset
 
     cfg = StudyConfig(
@@ -33,5 +34,6 @@ def _run(args: argparse.Namespace) -> int:
     )
     report = run_codesign(args.out, cfg)
     print(report["effect"])
+    print(comparison_text(report["against_paper"]))
     print(f"report: {args.out}/report.md")
     return 0

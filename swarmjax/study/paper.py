@@ -22,7 +22,7 @@ LEARNED_TALENT_DIRECTION = {"range_m": +1, "cruise_speed_mps": -1, "search_speed
 #: Measured cost of one training episode (20 PyBullet environments, SB3), seconds.
 SECONDS_PER_EPISODE = 10.47
 #: The co-design study, hours (section 5.E).
-CODESIGN_HOURS = 160.1
+CODESIGN_HOURS = STAGE_SECONDS["total"] / 3600.0
 #: Decisions (PPO steps) of the co-design training, and the episodes they made (section 5.B).
 CODESIGN_STEPS, CODESIGN_EPISODES = 3_000_000, 55_000
 #: The estimate of one nested NSGA-II run (section 5.E), hours, and the protocol behind it.

@@ -186,6 +186,14 @@ def paper_comparison(report: dict[str, Any]) -> list[dict[str, str]]:
     ]
 
 
+def comparison_text(rows: list[dict[str, str]]) -> str:
+    """:func:`paper_comparison`'s rows as aligned plain-text columns, for a terminal."""
+    width = max(len(row["quantity"]) for row in rows)
+    lines = [f"{'':{width}s}  {'paper':>16s}  swarmjax"]
+    lines += [f"{row['quantity']:{width}s}  {row['paper']:>16s}  {row['swarmjax']}" for row in rows]
+    return "\n".join(lines)
+
+
 def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     """Write ``report.json``, ``report.md`` and the figures into ``root``; returns the summary."""
     from swarmjax.bench.common import device_info
