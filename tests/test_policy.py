@@ -152,10 +152,11 @@ def test_attention_decoder_is_the_attention_model_computed_the_plain_way():
     np.testing.assert_array_equal(mine, plain)
 
 
-def test_gcapcn_is_permutation_equivariant():
+@pytest.mark.parametrize("normalized", [False, True])
+def test_gcapcn_is_permutation_equivariant(normalized):
     obs = random_obs(jax.random.PRNGKey(5), batch=())
     x, adj, mask = obs.buildings, obs.bld_adj, obs.bld_mask
-    enc = GCAPCN(width=16, moments=3, hops=2, layers=2)
+    enc = GCAPCN(width=16, moments=3, hops=2, layers=2, normalized=normalized)
     params = jax.jit(enc.init)(jax.random.PRNGKey(6), x, adj, mask)
     apply = jax.jit(enc.apply)
     out = apply(params, x, adj, mask)
@@ -166,6 +167,25 @@ def test_gcapcn_is_permutation_equivariant():
     junk = jnp.where(mask[:, None], x, 123.0)
     np.testing.assert_allclose(apply(params, junk, adj + (~mask)[:, None], mask), out, rtol=1e-5, atol=1e-5)
     assert bool((out[~mask] == 0).all())
+
+
+def test_normalized_laplacian_is_the_degree_scaled_one_with_spectrum_in_0_2():
+    from swarmjax.policy.gcapcn import laplacian
+
+    d = np.random.default_rng(0).uniform(size=(6, 6))
+    adj = 1.0 / (1.0 + (d + d.T) / 2) * (1 - np.eye(6))
+    mask = np.array([True, True, True, True, False, True])
+    adj[5, :] = adj[:, 5] = 0.0  # node 5 is real but isolated
+    got = np.asarray(laplacian(jnp.asarray(adj, jnp.float32), jnp.asarray(mask), normalized=True))
+    real = [0, 1, 2, 3]
+    omega = adj[np.ix_(real, real)]
+    scale = 1.0 / np.sqrt(omega.sum(1))
+    expected = np.eye(4) - scale[:, None] * omega * scale[None, :]
+    np.testing.assert_allclose(got[np.ix_(real, real)], expected, rtol=1e-5, atol=1e-6)
+    assert np.all(got[4] == 0) and np.all(got[:, 4] == 0)  # padded
+    assert np.all(got[5] == 0) and np.all(got[:, 5] == 0)  # isolated: no message, as with D - Omega
+    eig = np.linalg.eigvalsh(got[np.ix_(real, real)])
+    assert eig.min() > -1e-5 and eig.max() < 2 + 1e-5
 
 
 def test_talent_head_samples_decode_inside_the_band():

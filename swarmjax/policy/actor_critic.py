@@ -77,6 +77,7 @@ class ActorCritic(nn.Module):
         moments: GCAPCN moments ``P``.
         hops: GCAPCN Laplacian powers ``K``.
         layers: GCAPCN capsule layers.
+        normalized_laplacian: GCAPCN filters with the normalised Laplacian.
         heads: attention heads.
         clip: tanh clipping ``C`` of the logits.
         talent_init_log_std: initial log-std of the talent head.
@@ -90,6 +91,7 @@ class ActorCritic(nn.Module):
     moments: int = 3
     hops: int = 2
     layers: int = 1
+    normalized_laplacian: bool = False
     heads: int = 8
     clip: float = 10.0
     talent_init_log_std: float = math.log(0.3)
@@ -106,7 +108,7 @@ class ActorCritic(nn.Module):
         def encoder(name: str) -> nn.Module:
             if self.encoder == "mlp":
                 return NodeMLP(self.width, name=name)
-            return GCAPCN(self.width, self.moments, self.hops, self.layers, name=name)
+            return GCAPCN(self.width, self.moments, self.hops, self.layers, self.normalized_laplacian, name=name)
 
         self.uav_encoder = encoder("uav_encoder")
         self.ugv_encoder = encoder("ugv_encoder")

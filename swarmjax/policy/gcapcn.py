@@ -18,12 +18,14 @@ import flax.linen as nn
 import jax.numpy as jnp
 
 
-def laplacian(adj: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
-    """Graph Laplacian ``L = D - Omega`` of the real nodes.
+def laplacian(adj: jnp.ndarray, mask: jnp.ndarray, normalized: bool = False) -> jnp.ndarray:
+    """Graph Laplacian ``L = D - Omega`` of the real nodes, or ``D^-1/2 L D^-1/2``.
 
     Args:
         adj: ``f32[..., N, N]`` weighted adjacency ``Omega``.
         mask: ``bool[..., N]`` real nodes.
+        normalized: the symmetric normalised Laplacian, whose eigenvalues lie in ``[0, 2]``
+            whatever the degrees; an isolated node's row stays zero, as in ``L``.
 
     Returns:
         ``f32[..., N, N]``; rows and columns of padded nodes are zero.
@@ -31,7 +33,11 @@ def laplacian(adj: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
     m = mask.astype(adj.dtype)
     omega = adj * m[..., :, None] * m[..., None, :]
     degree = omega.sum(axis=-1)
-    return jnp.eye(adj.shape[-1], dtype=adj.dtype) * degree[..., :, None] - omega
+    lap = jnp.eye(adj.shape[-1], dtype=adj.dtype) * degree[..., :, None] - omega
+    if not normalized:
+        return lap
+    inv_sqrt = jnp.where(degree > 0, 1.0 / jnp.sqrt(jnp.where(degree > 0, degree, 1.0)), 0.0)
+    return inv_sqrt[..., :, None] * lap * inv_sqrt[..., None, :]
 
 
 class GCAPCN(nn.Module):
@@ -42,12 +48,14 @@ class GCAPCN(nn.Module):
         moments: highest statistical moment ``P`` (the authors use 3-4).
         hops: highest Laplacian power ``K`` (the authors use 2-3).
         layers: number of capsule layers (the authors use 1-2).
+        normalized: filter with the normalised Laplacian (:func:`laplacian`).
     """
 
     width: int = 128
     moments: int = 3
     hops: int = 2
     layers: int = 1
+    normalized: bool = False
 
     @nn.compact
     def __call__(self, x: jnp.ndarray, adj: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
@@ -62,7 +70,7 @@ class GCAPCN(nn.Module):
             ``f32[..., N, h]`` node embeddings, zero on padded nodes.
         """
         keep = mask[..., None].astype(x.dtype)
-        lap = laplacian(adj, mask)
+        lap = laplacian(adj, mask, self.normalized)
         f0 = nn.Dense(self.width, name="embed")(x) * keep
         f = f0
         for layer in range(self.layers):

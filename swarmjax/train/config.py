@@ -41,6 +41,8 @@ class TrainConfig:
         moments: GCAPCN statistical moments ``P``.
         hops: GCAPCN Laplacian powers ``K``.
         layers: GCAPCN capsule layers.
+        normalized_laplacian: GCAPCN filters with ``D^-1/2 (D - Omega) D^-1/2`` instead of the
+            paper's ``D - Omega`` (:func:`~swarmjax.policy.gcapcn.laplacian`).
         heads: attention heads of the decoders.
         logit_clip: tanh clipping ``C`` of the logits.
         talent_init_log_std: initial log-std of the talent Normals.
@@ -76,6 +78,7 @@ class TrainConfig:
     moments: int = 3
     hops: int = 2
     layers: int = 1
+    normalized_laplacian: bool = False
     heads: int = 8
     logit_clip: float = 10.0
     talent_init_log_std: float = math.log(0.3)

@@ -190,6 +190,7 @@ def make_network(config: TrainConfig) -> ActorCritic:
         moments=config.moments,
         hops=config.hops,
         layers=config.layers,
+        normalized_laplacian=config.normalized_laplacian,
         heads=config.heads,
         clip=config.logit_clip,
         talent_init_log_std=config.talent_init_log_std,
