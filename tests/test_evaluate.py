@@ -12,7 +12,7 @@ from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import sample_bank
 from swarmjax.scenario.generator import BankGenerator, ScenarioRanges
-from swarmjax.study.evaluate import METRICS, Entrant, evaluate, evaluate_entrants, interval95
+from swarmjax.study.evaluate import METRICS, Entrant, combine, evaluate, evaluate_entrants, interval95
 
 
 @pytest.fixture(scope="module")
@@ -41,6 +41,23 @@ def test_evaluate_reports_metrics_with_intervals(setup):
         if result[metric] is not None and low is not None:
             assert low <= result[metric] + 1e-9 and result[metric] <= high + 1e-9
     assert result["decisions_mean"] > 1
+    per_scenario = result["per_scenario_success"]
+    # 24 episodes per seed over 4 scenarios: each scenario met 6 times per seed, so its rates average to the pool's.
+    assert len(per_scenario) == bank.num_scenarios and all(0.0 <= r <= 1.0 for r in per_scenario)
+    np.testing.assert_allclose(np.mean(per_scenario), result["success_rate"])
+
+
+def test_per_scenario_success_pools_each_scenarios_episodes_over_seeds():
+    def episodes(success):
+        n = len(success)
+        return {"success": np.asarray(success, bool), "reward": np.zeros(n), "survival": np.ones(n),
+                "time_s": np.ones(n), "decisions": np.ones(n)}
+
+    # Scenario of episode i is i mod 3; the second seed's 4th episode wraps round to scenario 0.
+    result = combine([episodes([1, 0, 0]), episodes([0, 0, 1, 1])], num_scenarios=3)
+    assert result["per_scenario_success"] == [2 / 3, 0.0, 0.5]
+    assert combine([episodes([1])], num_scenarios=2)["per_scenario_success"] == [1.0, None]
+    assert "per_scenario_success" not in combine([episodes([1])])
 
 
 def test_interval_is_the_student_t_interval_and_absent_below_two_seeds():

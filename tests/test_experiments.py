@@ -53,3 +53,19 @@ def test_the_paper_reproduction_refuses_a_bad_seed_count_before_running_anything
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == ["error: need at least one seed and one episode, got 0 and 250"]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--test-episodes", "0"], "error: --test-episodes and --train-episodes must be at least 1"),
+    ([], "is not a training run (no config.json)"),
+])
+def test_learned_vs_greedy_refuses_bad_input_with_one_line_and_writes_nothing(tmp_path, args, message):
+    out = tmp_path / "compare.json"
+    proc = subprocess.run(
+        [sys.executable, str(EXPERIMENTS / "learned_vs_greedy.py"), str(tmp_path / "no-run"), *args, "--out", str(out)],
+        capture_output=True, text=True,
+    )
+    assert proc.returncode == 2
+    [line] = proc.stderr.strip().splitlines()
+    assert line.startswith("error: ") and message in line
+    assert not out.exists()

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from swarmjax.study.codesign import StudyConfig, run_codesign
-from swarmjax.study.report import paper_comparison
+from swarmjax.study.report import DECIDING_GAP, paper_comparison, scenario_split
 
 TIMING_KEYS = {"pareto", "train_codesign", "train_fixed", "finalize", "evaluate", "total"}
 EVAL_KEYS = {"episodes", "success_rate", "reward_mean", "survival_rate", "completion_time_s", "ci95"}
@@ -59,6 +59,25 @@ def test_the_report_sets_the_study_beside_the_papers_numbers(study):
     further = report["talents"]["range_m"] > report["fixed_talents"]["range_m"]
     assert ("range +" in rows["learned talents against the fixed design"]["swarmjax"]) == further
     assert "## Against the paper" in (out / "report.md").read_text()
+
+
+def test_the_report_says_which_test_scenarios_decide_the_comparison(study):
+    out, _, report = study
+    assert report["figures"]["test_scenarios"] == "fig_test_scenarios.png"
+    assert len(report["codesign"]["per_scenario_success"]) == report["scenarios"]["scenarios"] == 40
+    assert "decide the comparison" in (out / "report.md").read_text()
+
+
+def test_scenario_split_counts_shared_outcomes_and_the_scenarios_either_design_wins():
+    rates = {
+        # Scenario 4's gap is exactly DECIDING_GAP (0.25, exact in binary): not more than it.
+        "codesign": {"per_scenario_success": [1.0, 0.0, 0.9, 0.5, 0.5 + DECIDING_GAP]},
+        "fixed": {"per_scenario_success": [0.95, 0.05, 0.2, 0.5 + DECIDING_GAP + 0.01, 0.5]},
+        "random": {"per_scenario_success": [0.0] * 5},  # the baselines do not enter the split
+    }
+    assert scenario_split(rates) == {
+        "scenarios": 5, "solved_by_both": 1, "failed_by_both": 1, "codesign_ahead": [2], "fixed_ahead": [3],
+    }
 
 
 def _summary(success, talents):

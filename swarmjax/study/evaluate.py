@@ -225,7 +225,7 @@ def evaluate_entrants(
     outs, (orders, finals) = run([e.policy_params for e in group], keys)
     outs, orders = jax.tree.map(np.asarray, outs), np.asarray(orders)
     results = {
-        name: combine([{metric: v[s] for metric, v in out.items()} for s in range(entrant.seeds)])
+        name: combine([{metric: v[s] for metric, v in out.items()} for s in range(entrant.seeds)], bank.num_scenarios)
         for (name, entrant), out in zip(entrants.items(), outs)
     }
     for r, (name, (_seed, episode)) in enumerate(replay.items()):
@@ -295,9 +295,14 @@ def evaluate(
     ]
 
 
-def combine(outs: list[dict[str, np.ndarray]]) -> dict:
+def combine(outs: list[dict[str, np.ndarray]], num_scenarios: int | None = None) -> dict:
     """The evaluation result of per-seed episode arrays (each a :func:`rollout` output): metrics
-    pooled over all episodes, ``ci95`` over the seeds' means, ``per_seed``, ``decisions_mean``."""
+    pooled over all episodes, ``ci95`` over the seeds' means, ``per_seed``, ``decisions_mean``,
+    and with ``num_scenarios`` the ``per_scenario_success`` rates (episode ``i`` of every seed
+    played scenario ``i mod num_scenarios``; ``None`` for a scenario no episode reached).
+
+    A bank's scenarios differ far more than its episodes of one scenario do (most are won or lost
+    by a policy every time), so the per-scenario rates show which missions decide a comparison."""
     per_seed = [summarize(out) for out in outs]
     pooled = {name: np.concatenate([o[name] for o in outs]) for name in outs[0]}
     result = {"episodes": int(sum(len(o["success"]) for o in outs)), **summarize(pooled)}
@@ -305,4 +310,9 @@ def combine(outs: list[dict[str, np.ndarray]]) -> dict:
     result["seeds"] = len(outs)
     result["per_seed"] = per_seed
     result["decisions_mean"] = float(pooled["decisions"].mean())
+    if num_scenarios is not None:
+        scenario = np.concatenate([np.arange(len(o["success"])) % num_scenarios for o in outs])
+        wins = np.bincount(scenario, pooled["success"].astype(np.float64), num_scenarios)
+        played = np.bincount(scenario, minlength=num_scenarios)
+        result["per_scenario_success"] = [float(w / n) if n else None for w, n in zip(wins, played)]
     return result

@@ -92,6 +92,46 @@ def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
     return save_figure(fig, path)
 
 
+#: Per-scenario success gap between two policies that counts as a scenario deciding between them.
+DECIDING_GAP = 0.25
+
+
+def scenario_split(evaluations: dict[str, dict]) -> dict[str, Any]:
+    """Which test scenarios decide co-design against the fixed design (``report.json``'s ``scenarios``).
+
+    ``solved_by_both`` / ``failed_by_both``: scenarios both designs' policies win (success >= 0.9)
+    / lose (<= 0.1); ``codesign_ahead`` / ``fixed_ahead``: scenario indices where one design's
+    success exceeds the other's by more than :data:`DECIDING_GAP`.
+    """
+    codesign, fixed = (np.asarray(evaluations[n]["per_scenario_success"], float) for n in ("codesign", "fixed"))
+    both = np.stack([codesign, fixed])
+    gap = codesign - fixed
+    return {
+        "scenarios": int(gap.size),
+        "solved_by_both": int((both >= 0.9).all(0).sum()),
+        "failed_by_both": int((both <= 0.1).all(0).sum()),
+        "codesign_ahead": np.flatnonzero(gap > DECIDING_GAP).tolist(),
+        "fixed_ahead": np.flatnonzero(gap < -DECIDING_GAP).tolist(),
+    }
+
+
+def plot_test_scenarios(path: Path, evaluations: dict[str, dict]) -> str:
+    """Success rate of each policy on each test scenario, as one row of cells per policy."""
+    plt = pyplot()
+    names = [n for n in ("codesign", "fixed", "greedy", "random") if n in evaluations]
+    rates = np.asarray([evaluations[n]["per_scenario_success"] for n in names], float)
+    fig, ax = plt.subplots(figsize=(12, 0.5 * len(names) + 1.4))
+    image = ax.imshow(rates, cmap="RdYlGn", vmin=0.0, vmax=1.0, aspect="auto")
+    ax.set_yticks(range(len(names)), names)
+    ax.set_xticks(range(rates.shape[1]))
+    ax.tick_params(axis="x", labelsize=7)
+    ax.set_xlabel("test scenario")
+    fig.colorbar(image, ax=ax, label="success rate", fraction=0.02)
+    ax.set_title("Success per test scenario (all seeds' episodes of each scenario pooled)")
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
 def plot_mdpso(path: Path, finalize: dict[str, dict]) -> str:
     """Best talent error per MDPSO iteration for each design (paper Fig. 6)."""
     plt = pyplot()
@@ -215,6 +255,10 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
         "training_codesign": "train_codesign/curves.png",
         "training_fixed": "train_fixed/curves.png",
     }
+    # An evaluation stage kept from a release before per-scenario rates has none to show.
+    by_scenario = all("per_scenario_success" in e for e in ev.values())
+    if by_scenario:
+        figures["test_scenarios"] = plot_test_scenarios(root / "fig_test_scenarios.png", ev)
     save_quadcopter_comparison(root / "fig_quadcopters.png", {"co-design": fin["codesign"]["design"],
                                                               "fixed design": fin["fixed"]["design"]})
     figures["quadcopters"] = "fig_quadcopters.png"
@@ -241,6 +285,8 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
         "device": device,
         "effect": effect_statement(ev["codesign"], ev["fixed"]),
     }
+    if by_scenario:
+        report["scenarios"] = scenario_split(ev)
     report["against_paper"] = paper_comparison(report)
     write_json(root / "report.json", report)
     write_text(root / "report.md", _markdown(report, results))
@@ -287,6 +333,20 @@ def _markdown(r: dict, results: dict) -> str:
         "",
         "![test results](fig_test_results.png)",
         "",
+    ]
+    if "scenarios" in r:
+        split = r["scenarios"]
+        ahead = lambda ids: f"{len(ids)} ({', '.join(map(str, ids))})" if ids else "0"  # noqa: E731
+        lines += [
+            f"Of the {split['scenarios']} test scenarios, both designs solve {split['solved_by_both']} and both "
+            f"fail {split['failed_by_both']}. Co-design's success exceeds the fixed design's by more than "
+            f"{DECIDING_GAP:.2f} on {ahead(split['codesign_ahead'])} and falls short by as much on "
+            f"{ahead(split['fixed_ahead'])}: these scenarios decide the comparison.",
+            "",
+            "![success per test scenario](fig_test_scenarios.png)",
+            "",
+        ]
+    lines += [
         "## Talents and morphology",
         "",
         "| | search speed | cruise speed (m/s) | range (km) |",

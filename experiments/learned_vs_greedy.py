@@ -1,0 +1,83 @@
+"""A trained run's policies against the greedy commander, flown with the same talents: on the
+test bank scenario by scenario, and on the run's own training distribution.
+
+Each training seed's policy and greedy fly that seed's learned talents, so the body is the same
+and only the tactics differ. Writes ``OUT`` (JSON) and prints one line per seed and the test
+scenarios where the two differ most:
+
+    python experiments/learned_vs_greedy.py runs/quick/train_codesign --out runs/quick/learned_vs_greedy.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", help="a training run directory (swarmjax train --out RUN)")
+    parser.add_argument("--test-episodes", type=int, default=25, help="episodes per test scenario and seed")
+    parser.add_argument("--train-episodes", type=int, default=2000, help="training-distribution episodes per seed")
+    parser.add_argument("--seed", type=int, default=100, help="PRNG seed of the episodes")
+    parser.add_argument("--out", required=True, help="JSON file to write")
+    args = parser.parse_args()
+    from swarmjax.errors import SwarmjaxError
+    from swarmjax.train.run import read_meta
+
+    try:
+        if args.test_episodes < 1 or args.train_episodes < 1:
+            raise SwarmjaxError("--test-episodes and --train-episodes must be at least 1")
+        meta = read_meta(args.run)
+    except SwarmjaxError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+    import jax
+    import numpy as np
+
+    from swarmjax.env import greedy_policy
+    from swarmjax.io import write_json
+    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.study.evaluate import evaluate
+    from swarmjax.train.config import TrainConfig
+    from swarmjax.train.run import load_policy, training_env
+
+    train_env = training_env(TrainConfig.from_dict(meta["train"]), meta["map"])
+    env, train_bank = train_env.env, train_env.env.generator
+    test_bank = scenario_bank(env.city, env.config, "test")
+    episodes = {"test": args.test_episodes * len(test_bank), "train": args.train_episodes}
+    banks = {"test": test_bank, "train": train_bank}
+    rows = []
+    for seed in range(meta["seeds"]):
+        learned, talents = load_policy(args.run, seed)
+        params = env.make_params(np.asarray(talents))
+        row = {"seed": seed, "talents": np.asarray(talents).tolist()}
+        for split, bank in banks.items():
+            for name, policy in (("learned", learned), ("greedy", greedy_policy)):
+                key = jax.random.key(args.seed + seed)  # both policies meet the same episodes
+                result = evaluate(env, policy, scenarios=bank, episodes=episodes[split], seeds=1, key=key,
+                                  params_fn=lambda _k: params)
+                row[f"{split}_{name}"] = result["success_rate"]
+                if split == "test":
+                    row[f"test_{name}_per_scenario"] = result["per_scenario_success"]
+        rows.append(row)
+        print(f"seed {seed}: test bank learned {row['test_learned']:.3f} greedy {row['test_greedy']:.3f}; "
+              f"training distribution learned {row['train_learned']:.3f} greedy {row['train_greedy']:.3f}")
+    gap = np.mean([np.subtract(r["test_learned_per_scenario"], r["test_greedy_per_scenario"]) for r in rows], 0)
+    summary = {
+        split: {name: float(np.mean([r[f"{split}_{name}"] for r in rows])) for name in ("learned", "greedy")}
+        for split in banks
+    }
+    summary["test_scenarios_equal"] = int((np.abs(gap) < 0.05).sum())
+    write_json(Path(args.out), {"run": str(args.run), "episodes": episodes, "summary": summary, "per_seed": rows})
+    print(f"mean: test bank learned {summary['test']['learned']:.3f} greedy {summary['test']['greedy']:.3f}; "
+          f"training distribution learned {summary['train']['learned']:.3f} greedy {summary['train']['greedy']:.3f}")
+    print(f"{summary['test_scenarios_equal']} of {gap.size} test scenarios within 0.05; the largest gaps "
+          "(learned minus greedy): " + ", ".join(f"{i}: {gap[i]:+.2f}" for i in np.argsort(-np.abs(gap))[:8]))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
