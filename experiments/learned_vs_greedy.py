@@ -39,7 +39,7 @@ def main() -> int:
 
     from swarmjax.env import greedy_policy
     from swarmjax.io import write_json
-    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.scenario.banks import outside_ranges, scenario_bank
     from swarmjax.study.evaluate import evaluate
     from swarmjax.train.config import TrainConfig
     from swarmjax.train.run import load_policy, training_env
@@ -71,9 +71,20 @@ def main() -> int:
         for split in banks
     }
     summary["test_scenarios_equal"] = int((np.abs(gap) < 0.05).sum())
+    # Test scenarios with counts the training distribution never draws, met out of distribution.
+    outside = np.array([bool(o) for o in outside_ranges(test_bank, env.config)])
+    for where, pick in (("test_inside_training_ranges", ~outside), ("test_outside_training_ranges", outside)):
+        summary[where] = {"scenarios": int(pick.sum())} | {
+            name: float(np.mean([np.asarray(r[f"test_{name}_per_scenario"])[pick] for r in rows]))
+            for name in ("learned", "greedy")
+        }
     write_json(Path(args.out), {"run": str(args.run), "episodes": episodes, "summary": summary, "per_seed": rows})
     print(f"mean: test bank learned {summary['test']['learned']:.3f} greedy {summary['test']['greedy']:.3f}; "
           f"training distribution learned {summary['train']['learned']:.3f} greedy {summary['train']['greedy']:.3f}")
+    for where in ("test_inside_training_ranges", "test_outside_training_ranges"):
+        part = summary[where]
+        print(f"{where.replace('_', ' ')} ({part['scenarios']} scenarios): learned {part['learned']:.3f} "
+              f"greedy {part['greedy']:.3f}")
     print(f"{summary['test_scenarios_equal']} of {gap.size} test scenarios within 0.05; the largest gaps "
           "(learned minus greedy): " + ", ".join(f"{i}: {gap[i]:+.2f}" for i in np.argsort(-np.abs(gap))[:8]))
     return 0

@@ -1,5 +1,6 @@
 """Scenario sampling, banks and their files, and the errors bad input gets."""
 
+import dataclasses
 import subprocess
 import sys
 
@@ -15,6 +16,7 @@ from swarmjax.scenario.banks import (
     _spec_arrays,
     load_bank,
     make_scenario,
+    outside_ranges,
     save_bank,
     scenario_bank,
     shipped_bank_path,
@@ -99,6 +101,21 @@ def test_shipped_test_bank_is_disjoint_and_harder_than_training():
     assert b["robots"].sum(1).mean() < a["robots"].sum(1).mean()
     assert (b["adv_type"] != ADV_NONE).sum(1).mean() > (a["adv_type"] != ADV_NONE).sum(1).mean()
     assert b["t_max"].mean() < a["t_max"].mean()
+
+
+def test_outside_ranges_names_the_counts_the_training_distribution_never_draws(city, banks):
+    from swarmjax.maps import default_map
+    from swarmjax.scenario.generator import HARD
+
+    config = EnvConfig()
+    assert not any(outside_ranges(banks["train"], config))  # drawn from HARD itself
+    embedded, _ = default_map()
+    test = outside_ranges(scenario_bank(embedded, config, "test"), config)
+    # Themes that push past HARD: a fourth patrol without smoke, a 450 s mission.
+    assert test[21] == ["smoke 0", "dynamic 4"] and test[25] == ["t_max 450 s"]
+    assert sum(map(bool, test)) == 14 and not test[0]
+    narrow = outside_ranges(banks["train"], config, dataclasses.replace(HARD, robots=(1, 1), t_max=(1.0, 2.0)))
+    assert all(any(o.startswith("platoon of") for o in out) and out[-1].startswith("t_max") for out in narrow)
 
 
 def test_shipped_banks_load_on_the_embedded_map():

@@ -40,7 +40,7 @@ from swarmjax.scenario.generator import (
     sample_scenario,
     shortest_next_hops,
 )
-from swarmjax.scenario.types import ADV_DYNAMIC, ADV_NAMES, ADV_NONE, SPEC_FIELDS, Scenario
+from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NAMES, ADV_NONE, ADV_SMOKE, SPEC_FIELDS, Scenario
 
 #: Version of the bank file layout.
 BANK_FORMAT_VERSION = 1
@@ -265,6 +265,36 @@ def describe(arrays: dict[str, np.ndarray], i: int, config: EnvConfig) -> str:
         f"{int(arrays['bld_mask'][i].sum())} suspects; {int((uav > 0).sum())} UAV / {int((ugv > 0).sum())} UGV "
         f"platoons ({int(robots.sum())} robots); {advs}; T_max {float(arrays['t_max'][i]):.0f} s"
     )
+
+
+def outside_ranges(bank: ScenarioBank, config: EnvConfig, ranges: ScenarioRanges = HARD) -> list[list[str]]:
+    """Per scenario of ``bank``, the counts that ``ranges`` never draws (empty where it could).
+
+    The test bank's hard themes push some counts past the training distribution's: a policy
+    meets those scenarios out of distribution (``docs/training.md``).
+    """
+    arrays = _spec_arrays(bank.scenarios)
+    within = lambda n, bounds: bounds[0] <= n <= bounds[1]  # noqa: E731
+    found = []
+    for i in range(arrays["goal"].shape[0]):
+        robots = arrays["robots"][i]
+        uav, ugv = robots[: config.n_uav], robots[config.n_uav :]
+        counts = {
+            "suspects": int(arrays["bld_mask"][i].sum()),
+            "uav_platoons": int((uav > 0).sum()),
+            "ugv_platoons": int((ugv > 0).sum()),
+            "smoke": int((arrays["adv_type"][i] == ADV_SMOKE).sum()),
+            "bombs": int((arrays["adv_type"][i] == ADV_BOMB).sum()),
+            "dynamic": int((arrays["adv_type"][i] == ADV_DYNAMIC).sum()),
+        }
+        out = [f"{name} {n}" for name, n in counts.items() if not within(n, getattr(ranges, name))]
+        lo, hi = ranges.robots
+        out += [f"platoon of {int(n)} robots" for n in robots[robots > 0] if not lo <= n <= hi]
+        t_max = float(arrays["t_max"][i])
+        if not within(t_max, ranges.t_max):
+            out.append(f"t_max {t_max:.0f} s")
+        found.append(out)
+    return found
 
 
 def save_bank(
