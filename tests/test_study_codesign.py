@@ -66,6 +66,9 @@ def test_the_report_says_which_test_scenarios_decide_the_comparison(study):
     assert report["figures"]["test_scenarios"] == "fig_test_scenarios.png"
     assert len(report["codesign"]["per_scenario_success"]) == report["scenarios"]["scenarios"] == 40
     assert "decide the comparison" in (out / "report.md").read_text()
+    outside = report["scenarios"]["outside_training_ranges"]
+    assert outside and outside == sorted(set(outside)) and all(0 <= i < 40 for i in outside)
+    assert "marked * in the figure" in (out / "report.md").read_text()
 
 
 def test_scenario_split_counts_shared_outcomes_and_the_scenarios_either_design_wins():
@@ -75,9 +78,9 @@ def test_scenario_split_counts_shared_outcomes_and_the_scenarios_either_design_w
         "fixed": {"per_scenario_success": [0.95, 0.05, 0.2, 0.5 + DECIDING_GAP + 0.01, 0.5]},
         "random": {"per_scenario_success": [0.0] * 5},  # the baselines do not enter the split
     }
-    assert scenario_split(rates) == {
-        "scenarios": 5, "solved_by_both": 1, "failed_by_both": 1, "codesign_ahead": [2], "fixed_ahead": [3],
-    }
+    split = {"scenarios": 5, "solved_by_both": 1, "failed_by_both": 1, "codesign_ahead": [2], "fixed_ahead": [3]}
+    assert scenario_split(rates) == split
+    assert scenario_split(rates, [1, 4]) == split | {"outside_training_ranges": [1, 4]}
 
 
 def _summary(success, talents):

@@ -138,7 +138,7 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     from swarmjax.env.baselines import greedy_policy, random_policy
     from swarmjax.env.render import replay_png
     from swarmjax.maps import open_map
-    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.scenario.banks import outside_ranges, scenario_bank
     from swarmjax.study.evaluate import Entrant, evaluate_entrants
     from swarmjax.study.trained import run_entrant, run_result
 
@@ -170,6 +170,8 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     for name in entrants:
         write_json(folder / f"{name}.json", out[name])
     out["replays"] = written
+    # Both trainings draw from the HARD ranges; these test scenarios lie outside them.
+    out["outside_training_ranges"] = [i for i, found in enumerate(outside_ranges(bank, env_config)) if found]
     return out
 
 

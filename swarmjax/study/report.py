@@ -96,12 +96,13 @@ def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
 DECIDING_GAP = 0.25
 
 
-def scenario_split(evaluations: dict[str, dict]) -> dict[str, Any]:
+def scenario_split(evaluations: dict[str, dict], outside_training: list[int] | None = None) -> dict[str, Any]:
     """Which test scenarios decide co-design against the fixed design (``report.json``'s ``scenarios``).
 
     ``solved_by_both`` / ``failed_by_both``: scenarios both designs' policies win (success >= 0.9)
     / lose (<= 0.1); ``codesign_ahead`` / ``fixed_ahead``: scenario indices where one design's
-    success exceeds the other's by more than :data:`DECIDING_GAP`.
+    success exceeds the other's by more than :data:`DECIDING_GAP`; ``outside_training_ranges``:
+    the scenarios with counts the training distribution never draws, when known.
     """
     codesign, fixed = (np.asarray(evaluations[n]["per_scenario_success"], float) for n in ("codesign", "fixed"))
     both = np.stack([codesign, fixed])
@@ -112,20 +113,23 @@ def scenario_split(evaluations: dict[str, dict]) -> dict[str, Any]:
         "failed_by_both": int((both <= 0.1).all(0).sum()),
         "codesign_ahead": np.flatnonzero(gap > DECIDING_GAP).tolist(),
         "fixed_ahead": np.flatnonzero(gap < -DECIDING_GAP).tolist(),
+        **({} if outside_training is None else {"outside_training_ranges": list(outside_training)}),
     }
 
 
-def plot_test_scenarios(path: Path, evaluations: dict[str, dict]) -> str:
-    """Success rate of each policy on each test scenario, as one row of cells per policy."""
+def plot_test_scenarios(path: Path, evaluations: dict[str, dict], outside_training: list[int] = ()) -> str:
+    """Success rate of each policy on each test scenario, as one row of cells per policy; the
+    scenarios outside the training distribution are labelled with a ``*``."""
     plt = pyplot()
     names = [n for n in ("codesign", "fixed", "greedy", "random") if n in evaluations]
     rates = np.asarray([evaluations[n]["per_scenario_success"] for n in names], float)
     fig, ax = plt.subplots(figsize=(12, 0.5 * len(names) + 1.4))
     image = ax.imshow(rates, cmap="RdYlGn", vmin=0.0, vmax=1.0, aspect="auto")
     ax.set_yticks(range(len(names)), names)
-    ax.set_xticks(range(rates.shape[1]))
+    ax.set_xticks(range(rates.shape[1]), [f"{i}*" if i in outside_training else str(i) for i in range(rates.shape[1])])
     ax.tick_params(axis="x", labelsize=7)
-    ax.set_xlabel("test scenario")
+    marked = " (*: counts the training distribution never draws)" if outside_training else ""
+    ax.set_xlabel(f"test scenario{marked}")
     fig.colorbar(image, ax=ax, label="success rate", fraction=0.02)
     ax.set_title("Success per test scenario (all seeds' episodes of each scenario pooled)")
     fig.tight_layout()
@@ -257,8 +261,9 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     }
     # An evaluation stage kept from a release before per-scenario rates has none to show.
     by_scenario = all("per_scenario_success" in e for e in ev.values())
+    outside = results["evaluate"].get("outside_training_ranges")
     if by_scenario:
-        figures["test_scenarios"] = plot_test_scenarios(root / "fig_test_scenarios.png", ev)
+        figures["test_scenarios"] = plot_test_scenarios(root / "fig_test_scenarios.png", ev, outside or ())
     save_quadcopter_comparison(root / "fig_quadcopters.png", {"co-design": fin["codesign"]["design"],
                                                               "fixed design": fin["fixed"]["design"]})
     figures["quadcopters"] = "fig_quadcopters.png"
@@ -286,7 +291,7 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
         "effect": effect_statement(ev["codesign"], ev["fixed"]),
     }
     if by_scenario:
-        report["scenarios"] = scenario_split(ev)
+        report["scenarios"] = scenario_split(ev, outside)
     report["against_paper"] = paper_comparison(report)
     write_json(root / "report.json", report)
     write_text(root / "report.md", _markdown(report, results))
@@ -341,7 +346,10 @@ def _markdown(r: dict, results: dict) -> str:
             f"Of the {split['scenarios']} test scenarios, both designs solve {split['solved_by_both']} and both "
             f"fail {split['failed_by_both']}. Co-design's success exceeds the fixed design's by more than "
             f"{DECIDING_GAP:.2f} on {ahead(split['codesign_ahead'])} and falls short by as much on "
-            f"{ahead(split['fixed_ahead'])}: these scenarios decide the comparison.",
+            f"{ahead(split['fixed_ahead'])}: these scenarios decide the comparison."
+            + ("" if "outside_training_ranges" not in split else
+               " Scenarios with counts the training distribution never draws (marked * in the figure): "
+               f"{ahead(split['outside_training_ranges'])}."),
             "",
             "![success per test scenario](fig_test_scenarios.png)",
             "",
