@@ -40,44 +40,45 @@ def main() -> int:
     from swarmjax.env import greedy_policy
     from swarmjax.io import write_json
     from swarmjax.scenario.banks import outside_ranges, scenario_bank
-    from swarmjax.study.evaluate import evaluate
+    from swarmjax.study.evaluate import Entrant, evaluate_entrants
+    from swarmjax.study.trained import run_entrant
     from swarmjax.train.config import TrainConfig
-    from swarmjax.train.run import load_policy, training_env
+    from swarmjax.train.run import training_env
 
     train_env = training_env(TrainConfig.from_dict(meta["train"]), meta["map"])
-    env, train_bank = train_env.env, train_env.env.generator
+    env = train_env.env
     test_bank = scenario_bank(env.city, env.config, "test")
+    banks = {"test": test_bank, "train": train_env.env.generator}
     episodes = {"test": args.test_episodes * len(test_bank), "train": args.train_episodes}
-    banks = {"test": test_bank, "train": train_bank}
-    rows = []
-    for seed in range(meta["seeds"]):
-        learned, talents = load_policy(args.run, seed)
-        params = env.make_params(np.asarray(talents))
-        row = {"seed": seed, "talents": np.asarray(talents).tolist()}
-        for split, bank in banks.items():
-            for name, policy in (("learned", learned), ("greedy", greedy_policy)):
-                key = jax.random.key(args.seed + seed)  # both policies meet the same episodes
-                result = evaluate(env, policy, scenarios=bank, episodes=episodes[split], seeds=1, key=key,
-                                  params_fn=lambda _k: params)
-                row[f"{split}_{name}"] = result["success_rate"]
-                if split == "test":
-                    row[f"test_{name}_per_scenario"] = result["per_scenario_success"]
-        rows.append(row)
-        print(f"seed {seed}: test bank learned {row['test_learned']:.3f} greedy {row['test_greedy']:.3f}; "
-              f"training distribution learned {row['train_learned']:.3f} greedy {row['train_greedy']:.3f}")
-    gap = np.mean([np.subtract(r["test_learned_per_scenario"], r["test_greedy_per_scenario"]) for r in rows], 0)
-    summary = {
-        split: {name: float(np.mean([r[f"{split}_{name}"] for r in rows])) for name in ("learned", "greedy")}
-        for split in banks
+    learned, _ = run_entrant(args.run)
+    # Greedy flies each seed's learned talents; tested in one program with the run, every seed of
+    # both meets the same episodes.
+    greedy = Entrant(lambda _p, k, obs: greedy_policy(k, obs), seeds=learned.seeds, talents=learned.talents)
+    entrants = {"learned": learned, "greedy": greedy}
+    results = {
+        split: evaluate_entrants(env, entrants, scenarios=bank, episodes=episodes[split], key=jax.random.key(args.seed))
+        for split, bank in banks.items()
     }
+    rows = [
+        {"seed": seed, "talents": np.asarray(learned.talents[seed]).tolist()}
+        | {f"{split}_{name}": result[name]["per_seed"][seed]["success_rate"]
+           for split, result in results.items() for name in entrants}
+        for seed in range(learned.seeds)
+    ]
+    for row in rows:
+        print(f"seed {row['seed']}: test bank learned {row['test_learned']:.3f} greedy {row['test_greedy']:.3f}; "
+              f"training distribution learned {row['train_learned']:.3f} greedy {row['train_greedy']:.3f}")
+    per_scenario = {name: np.asarray(results["test"][name]["per_scenario_success"]) for name in entrants}
+    gap = per_scenario["learned"] - per_scenario["greedy"]
+    summary = {split: {name: results[split][name]["success_rate"] for name in entrants} for split in banks}
     summary["test_scenarios_equal"] = int((np.abs(gap) < 0.05).sum())
     # Test scenarios with counts the training distribution never draws, met out of distribution.
     outside = np.array([bool(o) for o in outside_ranges(test_bank, env.config)])
     for where, pick in (("test_inside_training_ranges", ~outside), ("test_outside_training_ranges", outside)):
         summary[where] = {"scenarios": int(pick.sum())} | {
-            name: float(np.mean([np.asarray(r[f"test_{name}_per_scenario"])[pick] for r in rows]))
-            for name in ("learned", "greedy")
+            name: float(rates[pick].mean()) for name, rates in per_scenario.items()
         }
+    summary["test_per_scenario"] = {name: rates.tolist() for name, rates in per_scenario.items()}
     write_json(Path(args.out), {"run": str(args.run), "episodes": episodes, "summary": summary, "per_seed": rows})
     print(f"mean: test bank learned {summary['test']['learned']:.3f} greedy {summary['test']['greedy']:.3f}; "
           f"training distribution learned {summary['train']['learned']:.3f} greedy {summary['train']['greedy']:.3f}")

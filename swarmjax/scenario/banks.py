@@ -288,8 +288,7 @@ def outside_ranges(bank: ScenarioBank, config: EnvConfig, ranges: ScenarioRanges
             "dynamic": int((arrays["adv_type"][i] == ADV_DYNAMIC).sum()),
         }
         out = [f"{name} {n}" for name, n in counts.items() if not within(n, getattr(ranges, name))]
-        lo, hi = ranges.robots
-        out += [f"platoon of {int(n)} robots" for n in robots[robots > 0] if not lo <= n <= hi]
+        out += [f"platoon of {int(n)} robots" for n in robots[robots > 0] if not within(n, ranges.robots)]
         t_max = float(arrays["t_max"][i])
         if not within(t_max, ranges.t_max):
             out.append(f"t_max {t_max:.0f} s")
