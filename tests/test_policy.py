@@ -237,7 +237,9 @@ def test_shortest_routes_ablation_masks_detours_unless_nothing_else_is_left():
     np.testing.assert_array_equal(out[1], mask[1])  # no shortest-route order: the full mask stays
 
 
-@pytest.mark.parametrize("kwargs", [{"encoder": "mlp"}, {"path_classes": 1}, {"derived_features": False}])
+@pytest.mark.parametrize(
+    "kwargs", [{"encoder": "mlp"}, {"path_classes": 1}, {"derived_features": False}, {"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}]
+)
 def test_ablation_networks_keep_the_interface(kwargs):
     obs = random_obs(jax.random.PRNGKey(3))
     net = ActorCritic(width=8, moments=1, hops=1, heads=2, **kwargs)
@@ -248,6 +250,35 @@ def test_ablation_networks_keep_the_interface(kwargs):
     assert np.isfinite(np.asarray(value)).all()
 
 
+def test_greedy_prior_adds_its_learned_weight_to_the_greedy_order_alone():
+    from swarmjax.env.baselines import greedy_policy
+
+    obs = random_obs(jax.random.PRNGKey(5), batch=(2, 3))
+    undecided = jnp.zeros((2, 3), bool)
+    plain = ActorCritic(width=8, moments=1, hops=1, heads=2)
+    prior = plain.clone(greedy_prior=2.5)
+    params = plain.init(jax.random.PRNGKey(0), obs, undecided)
+    assert float(prior.init(jax.random.PRNGKey(0), obs, undecided)["params"]["greedy_weight"]) == 2.5
+    logits, value, _ = plain.apply(params, obs, undecided)
+    shifted, shifted_value, _ = prior.apply({"params": {**params["params"], "greedy_weight": 2.5}}, obs, undecided)
+    mask = np.asarray(obs.action_mask)
+    orders = [[int(greedy_policy(None, jax.tree.map(lambda x: x[i, j], obs))) for j in range(3)] for i in range(2)]
+    bonus = 2.5 * np.eye(3 * B)[np.array(orders)]
+    np.testing.assert_allclose(np.where(mask, np.asarray(shifted) - np.asarray(logits), 0.0), bonus * mask, atol=1e-5)
+    assert np.all(np.asarray(shifted)[~mask] == MASKED_LOGIT)
+    np.testing.assert_array_equal(shifted_value, value)
+
+
+def test_small_pointer_init_starts_the_policy_near_uniform():
+    obs = random_obs(jax.random.PRNGKey(6))
+    undecided = jnp.zeros(E, bool)
+    small = ActorCritic(width=8, moments=1, hops=1, heads=2, pointer_init_scale=0.01)
+    logits, _, _ = small.apply(small.init(jax.random.PRNGKey(0), obs, undecided), obs, undecided)
+    p = np.asarray(jax.nn.softmax(logits))
+    valid = np.asarray(obs.action_mask)
+    np.testing.assert_allclose(p[valid], np.broadcast_to(1.0 / valid.sum(-1, keepdims=True), p.shape)[valid], rtol=0.1)
+
+
 def test_unknown_encoder_is_a_clear_error():
     from swarmjax.errors import SwarmjaxError
     from swarmjax.train.config import preset
@@ -256,3 +287,5 @@ def test_unknown_encoder_is_a_clear_error():
         preset("quick", encoder="transformer")
     with pytest.raises(SwarmjaxError, match="path_classes"):
         preset("quick", path_classes=2)
+    with pytest.raises(SwarmjaxError, match="greedy_prior"):
+        preset("quick", greedy_prior=-1.0)

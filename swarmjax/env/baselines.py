@@ -32,9 +32,11 @@ def greedy_policy(key: jax.Array, obs: Observation) -> jnp.ndarray:
     mask = obs.action_mask.reshape(3, n_b)
     uav = obs.acting[2] > 0.5
     # Slots already ordered to platoons of the acting platoon's type (goals are slot / (B - 1)).
-    mates, mates_mask = jnp.where(uav, obs.uav[:, 4], obs.ugv[:, 5]), jnp.where(uav, obs.uav_mask, obs.ugv_mask)
-    goal_slot = jnp.round(mates * max(n_b - 1, 1)).astype(jnp.int32)
-    taken = jnp.any((goal_slot[:, None] == jnp.arange(n_b)) & (mates >= 0)[:, None] & mates_mask[:, None], axis=0)
+    def ordered(goal: jnp.ndarray, alive: jnp.ndarray) -> jnp.ndarray:
+        slot = jnp.round(goal * max(n_b - 1, 1)).astype(jnp.int32)
+        return jnp.any((slot[:, None] == jnp.arange(n_b)) & (goal >= 0)[:, None] & alive[:, None], axis=0)
+
+    taken = jnp.where(uav, ordered(obs.uav[:, 4], obs.uav_mask), ordered(obs.ugv[:, 5], obs.ugv_mask))
     prob = obs.buildings[:, 2]
     dist = jnp.linalg.norm(obs.buildings[:, :2] - obs.acting[:2], axis=-1)
     # Normal routes avoid bombs and patrols, which is all that can hurt a platoon (smoke only

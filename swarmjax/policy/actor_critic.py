@@ -28,8 +28,10 @@ from __future__ import annotations
 import math
 
 import flax.linen as nn
+import jax
 import jax.numpy as jnp
 
+from swarmjax.env.baselines import greedy_policy
 from swarmjax.env.types import Observation
 from swarmjax.policy.attention import MASKED_LOGIT, AttentionDecoder
 from swarmjax.policy.features import building_features
@@ -69,6 +71,13 @@ def restrict_to_shortest(action_mask: jnp.ndarray, num_bld: int) -> jnp.ndarray:
     return jnp.where(jnp.any(shortest, -1, keepdims=True), shortest, action_mask)
 
 
+def greedy_orders(obs: Observation) -> jnp.ndarray:
+    """``i32[...]``: the order :func:`~swarmjax.env.baselines.greedy_policy` gives at each observation."""
+    batch = obs.action_mask.shape[:-1]
+    flat = jax.tree.map(lambda x: x.reshape(-1, *x.shape[len(batch):]), obs)
+    return jax.vmap(greedy_policy, in_axes=(None, 0))(None, flat).reshape(batch)
+
+
 class ActorCritic(nn.Module):
     """Policy and value network.
 
@@ -80,11 +89,15 @@ class ActorCritic(nn.Module):
         normalized_laplacian: GCAPCN filters with the normalised Laplacian.
         heads: attention heads.
         clip: tanh clipping ``C`` of the logits.
+        pointer_init_scale: initial scale of the decoders' pointer weights (small: a near-uniform
+            first policy; :class:`~swarmjax.policy.attention.AttentionDecoder`).
         talent_init_log_std: initial log-std of the talent head.
         encoder: ``"gcapcn"`` (the paper) or ``"mlp"`` (ablation: no graph convolution).
         path_classes: 3 (choose the route class) or 1 (ablation: shortest routes only).
         derived_features: append :func:`~swarmjax.policy.features.building_features` to the
             building nodes (``False``: the paper's five features only).
+        greedy_prior: initial weight of a learned logit bonus for the greedy commander's order
+            (a residual policy on the heuristic; 0: no bonus and no weight, the paper's network).
     """
 
     width: int = 128
@@ -94,10 +107,12 @@ class ActorCritic(nn.Module):
     normalized_laplacian: bool = False
     heads: int = 8
     clip: float = 10.0
+    pointer_init_scale: float = 1.0
     talent_init_log_std: float = math.log(0.3)
     encoder: str = "gcapcn"
     path_classes: int = NUM_PATH_CLASSES
     derived_features: bool = True
+    greedy_prior: float = 0.0
 
     def setup(self) -> None:
         if self.encoder not in ENCODERS:
@@ -124,11 +139,13 @@ class ActorCritic(nn.Module):
             axis_size=NUM_PATH_CLASSES,
             variable_axes={"params": 0},
             split_rngs={"params": True},
-        )(self.width, self.heads, self.clip)
+        )(self.width, self.heads, self.clip, self.pointer_init_scale)
         self.value_hidden = nn.Dense(self.width)
         self.value_out = nn.Dense(1)
         self.talent_head = TalentHead(init_log_std=self.talent_init_log_std)
         self.undecided_talents = self.param("undecided_talents", nn.initializers.zeros, (self.width,))
+        if self.greedy_prior:
+            self.greedy_weight = self.param("greedy_weight", nn.initializers.constant(self.greedy_prior), ())
 
     def __call__(self, obs: Observation, undecided: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray, TalentDistribution]:
         """Evaluate the policy.
@@ -161,6 +178,8 @@ class ActorCritic(nn.Module):
 
         logits = self.decoders(context, f_bld, obs.bld_mask)  # [..., 3, B]
         logits = logits.reshape(*logits.shape[:-2], -1)
+        if self.greedy_prior:
+            logits = logits + self.greedy_weight * jax.nn.one_hot(greedy_orders(obs), logits.shape[-1])
         mask = obs.action_mask
         if self.path_classes == 1:
             mask = restrict_to_shortest(mask, obs.buildings.shape[-2])

@@ -34,11 +34,12 @@ class _Kernel(nn.Module):
     (LeCun normal, the first axis the fan-in), for a decoder that contracts them in its own order."""
 
     shape: tuple[int, ...]
+    scale: float = 1.0
 
     @nn.compact
     def __call__(self) -> jnp.ndarray:
         flat = (self.shape[0], int(np.prod(self.shape[1:])))
-        init = nn.initializers.lecun_normal()
+        init = nn.initializers.variance_scaling(self.scale**2, "fan_in", "truncated_normal")
         return self.param("kernel", lambda key, shape: init(key, flat).reshape(shape), self.shape)
 
 
@@ -49,11 +50,15 @@ class AttentionDecoder(nn.Module):
         width: embedding length ``h`` (must be divisible by ``heads``).
         heads: attention heads (the paper uses 8).
         clip: tanh clipping ``C`` of the logits (the paper uses 10).
+        pointer_init_scale: the pointer projection's initial weights relative to LeCun normal.
+            Small values start the policy near uniform over the valid actions (at 1 the quick
+            network's first policy has about half the maximum entropy).
     """
 
     width: int = 128
     heads: int = 8
     clip: float = 10.0
+    pointer_init_scale: float = 1.0
 
     @nn.compact
     def __call__(self, context: jnp.ndarray, nodes: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
@@ -75,7 +80,7 @@ class AttentionDecoder(nn.Module):
         w_query = _Kernel((context.shape[-1], self.heads, head_dim), name="query")()
         w_key = _Kernel((n, self.heads, head_dim), name="key")()
         w_value = _Kernel((n, self.heads, head_dim), name="value")()
-        w_pointer = _Kernel((n, self.width), name="pointer")()
+        w_pointer = _Kernel((n, self.width), self.pointer_init_scale, name="pointer")()
         q = jnp.einsum("...c,chd->...hd", context, w_query)
         # q . (F Wk) = F . (Wk q): the query meets the buildings in their own space.
         q_in_nodes = jnp.einsum("...hd,nhd->...hn", q, w_key) / jnp.sqrt(head_dim)

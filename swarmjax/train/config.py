@@ -45,6 +45,8 @@ class TrainConfig:
             paper's ``D - Omega`` (:func:`~swarmjax.policy.gcapcn.laplacian`).
         heads: attention heads of the decoders.
         logit_clip: tanh clipping ``C`` of the logits.
+        pointer_init_scale: initial scale of the decoders' pointer weights relative to LeCun
+            normal (small: the first policy is near uniform over the valid actions).
         talent_init_log_std: initial log-std of the talent Normals.
         fixed_range_m: flight range of the fixed design (``fixed`` mode): the Pareto point with
             this range (the paper: 5 km).
@@ -55,6 +57,8 @@ class TrainConfig:
         fresh_victims: draw each training episode's victim afresh among its scenario's suspects
             (``False``: the bank's one victim per scenario, as in the paper; ablation). See
             :class:`~swarmjax.scenario.generator.BankGenerator`.
+        greedy_prior: initial weight of the policy's learned logit bonus for the greedy
+            commander's order (0: off, the paper's network; see ``docs/training.md``).
         train_scenarios: training bank size: the paper's 30, or more scenarios drawn from the same
             distribution (:func:`~swarmjax.scenario.banks.scenario_bank`).
     """
@@ -81,6 +85,7 @@ class TrainConfig:
     normalized_laplacian: bool = False
     heads: int = 8
     logit_clip: float = 10.0
+    pointer_init_scale: float = 1.0
     talent_init_log_std: float = math.log(0.3)
     fixed_range_m: float = 5_000.0
     encoder: str = "gcapcn"
@@ -88,6 +93,7 @@ class TrainConfig:
     derived_features: bool = True
     fresh_victims: bool = True
     train_scenarios: int = 30
+    greedy_prior: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -102,6 +108,9 @@ class TrainConfig:
                 raise SwarmjaxError(f"TrainConfig.{name} must be at least 1, got {getattr(self, name)}")
         if not 1 <= self.train_scenarios <= MAX_TRAIN_SCENARIOS:
             raise SwarmjaxError(f"TrainConfig.train_scenarios must be 1..{MAX_TRAIN_SCENARIOS}, got {self.train_scenarios}")
+        for name in ("greedy_prior", "pointer_init_scale"):
+            if getattr(self, name) < 0:
+                raise SwarmjaxError(f"TrainConfig.{name} must be non-negative, got {getattr(self, name)}")
         if self.hops < 0:
             raise SwarmjaxError(f"TrainConfig.hops must be non-negative, got {self.hops}")
         if self.total_steps < self.batch_size:

@@ -193,10 +193,12 @@ def make_network(config: TrainConfig) -> ActorCritic:
         normalized_laplacian=config.normalized_laplacian,
         heads=config.heads,
         clip=config.logit_clip,
+        pointer_init_scale=config.pointer_init_scale,
         talent_init_log_std=config.talent_init_log_std,
         encoder=config.encoder,
         path_classes=config.path_classes,
         derived_features=config.derived_features,
+        greedy_prior=config.greedy_prior,
     )
 
 
