@@ -237,9 +237,11 @@ def test_shortest_routes_ablation_masks_detours_unless_nothing_else_is_left():
     np.testing.assert_array_equal(out[1], mask[1])  # no shortest-route order: the full mask stays
 
 
-@pytest.mark.parametrize(
-    "kwargs", [{"encoder": "mlp"}, {"path_classes": 1}, {"derived_features": False}, {"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}]
-)
+ABLATIONS = [{"encoder": "mlp"}, {"path_classes": 1}, {"derived_features": False}]
+OPTIONS = [{"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}]
+
+
+@pytest.mark.parametrize("kwargs", ABLATIONS + OPTIONS)
 def test_ablation_networks_keep_the_interface(kwargs):
     obs = random_obs(jax.random.PRNGKey(3))
     net = ActorCritic(width=8, moments=1, hops=1, heads=2, **kwargs)
