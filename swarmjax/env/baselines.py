@@ -17,6 +17,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from swarmjax.env.observe import platoons_heading_to
 from swarmjax.env.types import Observation
 
 
@@ -31,12 +32,10 @@ def greedy_policy(key: jax.Array, obs: Observation) -> jnp.ndarray:
     n_b = obs.buildings.shape[0]
     mask = obs.action_mask.reshape(3, n_b)
     uav = obs.acting[2] > 0.5
-    # Slots already ordered to platoons of the acting platoon's type (goals are slot / (B - 1)).
-    def ordered(goal: jnp.ndarray, alive: jnp.ndarray) -> jnp.ndarray:
-        slot = jnp.round(goal * max(n_b - 1, 1)).astype(jnp.int32)
-        return jnp.any((slot[:, None] == jnp.arange(n_b)) & (goal >= 0)[:, None] & alive[:, None], axis=0)
-
-    taken = jnp.where(uav, ordered(obs.uav[:, 4], obs.uav_mask), ordered(obs.ugv[:, 5], obs.ugv_mask))
+    # Slots already ordered to platoons of the acting platoon's type.
+    uav_bound = platoons_heading_to(obs.uav[:, 4], obs.uav_mask, n_b)
+    ugv_bound = platoons_heading_to(obs.ugv[:, 5], obs.ugv_mask, n_b)
+    taken = jnp.where(uav, uav_bound, ugv_bound) > 0
     prob = obs.buildings[:, 2]
     dist = jnp.linalg.norm(obs.buildings[:, :2] - obs.acting[:2], axis=-1)
     # Normal routes avoid bombs and patrols, which is all that can hurt a platoon (smoke only

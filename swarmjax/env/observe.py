@@ -24,6 +24,17 @@ def adjacency(xy: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
     return jnp.where(keep, 1.0 / (1.0 + d), 0.0)
 
 
+def platoons_heading_to(goal: jnp.ndarray, alive: jnp.ndarray, n_bld: int) -> jnp.ndarray:
+    """``f32[..., B]``: how many live platoons have each suspect slot as their goal.
+
+    Reads the observation's goal column back (``goal`` as encoded here: slot / (B - 1), -1 for none);
+    ``alive`` is the platoon mask of the same graph.
+    """
+    slot = jnp.round(goal * max(n_bld - 1, 1)).astype(jnp.int32)
+    hit = (slot[..., :, None] == jnp.arange(n_bld)) & (goal >= 0)[..., :, None] & alive[..., :, None]
+    return hit.sum(-2).astype(jnp.float32)
+
+
 def normalised_talents(config: EnvConfig, talents: jnp.ndarray) -> jnp.ndarray:
     """``f32[3]`` talents mapped from ``[talent_low, talent_high]`` to ``[0, 1]``."""
     lo, hi = jnp.asarray(config.talent_low), jnp.asarray(config.talent_high)

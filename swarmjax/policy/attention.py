@@ -31,7 +31,8 @@ MASKED_LOGIT = -1e9
 
 class _Kernel(nn.Module):
     """A bias-free projection's weights, ``f32[*shape]``, initialised as ``nn.DenseGeneral`` would
-    (LeCun normal, the first axis the fan-in), for a decoder that contracts them in its own order."""
+    (LeCun normal, the first axis the fan-in; its standard deviation times ``scale``), for a decoder
+    that contracts them in its own order."""
 
     shape: tuple[int, ...]
     scale: float = 1.0

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from swarmjax.env.observe import platoons_heading_to
 from swarmjax.env.types import Observation
 
 #: The paper's building features :func:`building_features` keeps: probability, indoor, outdoor.
@@ -35,13 +36,6 @@ KEPT = slice(2, 5)
 
 #: Features per building node that :func:`building_features` returns.
 NUM_FEATURES = 3 + 8
-
-
-def _heading_to(goal: jnp.ndarray, alive: jnp.ndarray, n_bld: int) -> jnp.ndarray:
-    """``f32[..., B]`` live platoons whose goal is each slot (``goal`` is slot / (B - 1), -1 for none)."""
-    slot = jnp.round(goal * max(n_bld - 1, 1)).astype(jnp.int32)
-    hit = (slot[..., :, None] == jnp.arange(n_bld)) & (goal >= 0)[..., :, None] & alive[..., :, None]
-    return hit.sum(-2).astype(jnp.float32)
 
 
 def building_features(obs: Observation) -> jnp.ndarray:
@@ -52,8 +46,8 @@ def building_features(obs: Observation) -> jnp.ndarray:
     n_bld = obs.buildings.shape[-2]
     rel = obs.buildings[..., :2] - obs.acting[..., None, :2]
     distance = jnp.linalg.norm(rel, axis=-1, keepdims=True)
-    uav_bound = _heading_to(obs.uav[..., 4], obs.uav_mask, n_bld)
-    ugv_bound = _heading_to(obs.ugv[..., 5], obs.ugv_mask, n_bld)
+    uav_bound = platoons_heading_to(obs.uav[..., 4], obs.uav_mask, n_bld)
+    ugv_bound = platoons_heading_to(obs.ugv[..., 5], obs.ugv_mask, n_bld)
     acting_uav = (obs.acting[..., 2] > 0.5)[..., None]
     same = jnp.where(acting_uav, uav_bound, ugv_bound)
     other = jnp.where(acting_uav, ugv_bound, uav_bound)
