@@ -15,8 +15,8 @@ import sys
 
 from swarmjax.devices import parse_devices
 from swarmjax.errors import SwarmjaxError
-from swarmjax.study.ablations import TRANSFERS, VARIANTS, AblationConfig, parse_overrides, run_ablations
-from swarmjax.train.config import preset
+from swarmjax.study.ablations import TRANSFERS, VARIANTS, AblationConfig, run_ablations
+from swarmjax.train.config import parse_overrides, preset
 
 
 def main() -> int:
@@ -38,7 +38,7 @@ def main() -> int:
     args = parser.parse_args()
     split = lambda text: tuple(v for v in text.split(",") if v)  # noqa: E731
     try:
-        overrides = parse_overrides(args.overrides)
+        overrides = parse_overrides(args.overrides, {"mode": "the variants set it", "total_steps": "use --steps"})
         cfg = AblationConfig(
             preset=args.preset, variants=split(args.variants), transfers=split(args.transfers),
             map_path=args.map_path, seeds=args.seeds, episodes=args.episodes, steps=args.steps,

@@ -107,9 +107,32 @@ def test_bad_input_is_one_error_line(runs, tmp_path, capsys):
         assert main(["train", "--mode", "codesign", "--devices", devices, "--out", str(tmp_path / "d")]) == 2
     assert main(["codesign", "--devices", "-1", "--out", str(tmp_path / "s")]) == 2
     assert main(["train", "--mode", "codesign", "--train-scenarios", "1001", "--out", str(tmp_path / "b")]) == 2
+    assert main(["train", "--mode", "codesign", "--set", "greedy_prior=-1", "--out", str(tmp_path / "g")]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
-    assert len(errors) == 7 and all(line.startswith("error: ") for line in errors)
-    assert not any((tmp_path / name).exists() for name in ("d", "s", "b"))
+    assert len(errors) == 8 and all(line.startswith("error: ") for line in errors)
+    assert not any((tmp_path / name).exists() for name in ("d", "s", "b", "g"))
+
+
+@pytest.mark.parametrize("command", [["train", "--mode", "fixed"], ["codesign"]])
+def test_set_reaches_the_training_config_and_its_own_flags_are_refused(command, tmp_path, monkeypatch, capsys):
+    seen = []
+
+    def stop_with(config):
+        seen.append(config)
+        raise SwarmjaxError("stopped before training")
+
+    monkeypatch.setattr("swarmjax.train.run.train_run", lambda run, config, **kw: stop_with(config))
+    monkeypatch.setattr("swarmjax.study.codesign.run_codesign", lambda out, cfg: stop_with(cfg.train_config("fixed")))
+    args = [*command, "--devices", "1", "--out", str(tmp_path / "run")]
+    assert main([*args, "--set", "greedy_prior=6", "--set", "lr=5e-4", "--steps", "8192"]) == 2
+    [config] = seen
+    assert (config.greedy_prior, config.lr, config.total_steps, config.mode) == (6.0, 5e-4, 8192, "fixed")
+    capsys.readouterr()
+    assert main([*args, "--set", "total_steps=8192"]) == 2
+    assert main([*args, "--set", "mode=codesign"]) == 2
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert errors[0] == "error: --set total_steps: use --steps" and errors[1].startswith("error: --set mode: ")
+    assert len(seen) == 1 and not (tmp_path / "run").exists()
 
 
 def test_auto_devices_divide_the_environment_batch():

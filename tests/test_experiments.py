@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from swarmjax.errors import SwarmjaxError
-from swarmjax.study.ablations import AblationConfig, parse_overrides
+from swarmjax.study.ablations import AblationConfig
+from swarmjax.train.config import parse_overrides
 
 EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
 

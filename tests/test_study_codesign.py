@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from swarmjax.errors import SwarmjaxError
 from swarmjax.study.codesign import StudyConfig, run_codesign
 from swarmjax.study.report import DECIDING_GAP, paper_comparison, scenario_split
 
@@ -105,3 +106,15 @@ def test_the_talent_row_says_which_way_each_talent_moved_from_the_fixed_design(c
     assert rows["training time per episode"] == "9.00 ms"
     assert rows["training time per decision"].startswith("1.00 ms (192x faster)")
     assert rows["whole study"] == "36.0 s (16010x faster)"
+
+
+def test_overrides_reach_both_trainings_but_not_what_the_study_sets(tmp_path):
+    cfg = StudyConfig(overrides=(("greedy_prior", 6.0),), steps=8192)
+    for mode in ("codesign", "fixed"):
+        train = cfg.train_config(mode)
+        assert (train.mode, train.greedy_prior, train.total_steps, train.fixed_range_m) == (mode, 6.0, 8192, 5000.0)
+    assert cfg.record()["overrides"] == (("greedy_prior", 6.0),) and "overrides" not in StudyConfig().record()
+    for field in ("mode", "fixed_range_m", "total_steps"):
+        with pytest.raises(SwarmjaxError, match=f"the study sets {field} itself"):
+            run_codesign(tmp_path / field, StudyConfig(overrides=((field, 1),)), log=lambda s: None)
+        assert not (tmp_path / field).exists()

@@ -18,20 +18,27 @@ def register(sub) -> None:
         help="devices to split each training's environments over (default auto: every accelerator, "
         "or one host device per CPU core)",
     )
+    p.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="FIELD=VALUE",
+        help="a TrainConfig field for both trainings (repeatable), e.g. --set greedy_prior=6",
+    )
     p.add_argument("--out", required=True, help="study folder; re-running with it reuses finished stages")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from swarmjax.devices import parse_devices
-    from swarmjax.study.codesign import StudyConfig, run_codesign
+    from swarmjax.study.codesign import STUDY_SETS, StudyConfig, run_codesign
     from swarmjax.study.report import comparison_text
-    from swarmjax.train.config import preset
+    from swarmjax.train.config import parse_overrides
 
     cfg = StudyConfig(
         preset=args.preset, map_path=args.map_path, seeds=args.seeds, episodes=args.episodes,
-        steps=args.steps, seed=args.seed, devices=parse_devices(args.devices, preset(args.preset).num_envs),
+        steps=args.steps, seed=args.seed, overrides=parse_overrides(args.overrides, STUDY_SETS),
     )
+    cfg = dataclasses.replace(cfg, devices=parse_devices(args.devices, cfg.train_config("codesign").num_envs))
     report = run_codesign(args.out, cfg)
     print(report["effect"])
     print(comparison_text(report["against_paper"]))

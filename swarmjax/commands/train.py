@@ -1,7 +1,8 @@
 """``swarmjax train``: talent-infused PPO (or the fixed-design baseline) on a map, with checkpoints.
 
     swarmjax train --mode codesign|fixed [--map MAP.npz] [--preset quick|paper] [--steps N]
-                   [--train-scenarios S] [--seeds K] [--devices N|auto] --out RUN [--resume]
+                   [--train-scenarios S] [--seeds K] [--devices N|auto] [--set FIELD=VALUE ...]
+                   --out RUN [--resume]
 """
 
 from __future__ import annotations
@@ -29,6 +30,10 @@ def register(sub) -> None:
         "--devices", default="1", metavar="N|auto",
         help="shard the environment batch over N devices (auto: every accelerator, or one host device per CPU core)",
     )
+    p.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="FIELD=VALUE",
+        help="any other TrainConfig field (repeatable), e.g. --set lr=5e-4 --set greedy_prior=6",
+    )
     p.add_argument("--out", required=True, metavar="RUN", help="run directory")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
     p.add_argument(
@@ -41,12 +46,13 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from swarmjax.devices import parse_devices
     from swarmjax.errors import SwarmjaxError
-    from swarmjax.train.config import preset
+    from swarmjax.train.config import parse_overrides, preset
     from swarmjax.train.run import train_run
 
     if args.seeds < 1:
         raise SwarmjaxError("--seeds must be at least 1")
-    overrides = {"mode": args.mode}
+    flags = {"mode": "use --mode", "total_steps": "use --steps", "train_scenarios": "use --train-scenarios"}
+    overrides = dict(parse_overrides(args.overrides, flags), mode=args.mode)
     if args.steps is not None:
         overrides["total_steps"] = args.steps
     if args.train_scenarios is not None:

@@ -102,33 +102,6 @@ class AblationConfig:
         return preset(self.preset, **fields)
 
 
-def parse_overrides(assignments: list[str] | tuple[str, ...]) -> tuple[tuple[str, Any], ...]:
-    """``["lr=5e-4", "anneal_lr=false"]`` -> ``(("lr", 0.0005), ("anneal_lr", False))``.
-
-    Each value is read as its ``TrainConfig`` field's type, so a sweep cannot pass ``"16"`` where
-    an int belongs; whether the resulting config is valid is checked by ``TrainConfig`` itself.
-    """
-    from swarmjax.train.config import TrainConfig
-
-    types = {f.name: type(f.default) for f in dataclasses.fields(TrainConfig)}
-    parsed = []
-    for text in assignments:
-        name, sep, value = text.partition("=")
-        if not sep or name not in types:
-            raise SwarmjaxError(f"--set wants FIELD=VALUE with a TrainConfig field, got {text!r}")
-        kind = types[name]
-        try:
-            if kind is bool:
-                if value.lower() not in ("true", "false"):
-                    raise ValueError
-                parsed.append((name, value.lower() == "true"))
-            else:
-                parsed.append((name, kind(value)))
-        except ValueError:
-            raise SwarmjaxError(f"--set {name} wants a {kind.__name__}, got {value!r}") from None
-    return tuple(parsed)
-
-
 def _transfer_target(name: str, train_map: str | None):
     """``(city, test bank)`` of a transfer test."""
     from swarmjax.env import EnvConfig

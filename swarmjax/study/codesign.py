@@ -30,6 +30,14 @@ from swarmjax.errors import SwarmjaxError
 from swarmjax.io import write_json
 from swarmjax.study.stages import Stage, run_stages
 
+# TrainConfig fields the study owns, with how to change them instead of through ``overrides``.
+STUDY_SETS = {
+    "mode": "it trains both modes",
+    "fixed_range_m": "the fixed design is StudyConfig.fixed_range_m",
+    "total_steps": "use --steps",
+}
+
+
 @dataclasses.dataclass(frozen=True)
 class StudyConfig:
     """What a co-design study runs.
@@ -45,6 +53,9 @@ class StudyConfig:
         steps: training decisions per seed (``None``: the preset's).
         seed: base PRNG seed.
         devices: devices each training splits its environment batch over.
+        overrides: further ``TrainConfig`` fields for both trainings, as ``(field, value)`` pairs
+            (``swarmjax codesign --set``); the study itself sets ``mode``, ``fixed_range_m`` and,
+            through ``steps``, ``total_steps``.
     """
 
     preset: str = "quick"
@@ -60,14 +71,26 @@ class StudyConfig:
     steps: int | None = None
     seed: int = 0
     devices: int = 1
+    overrides: tuple[tuple[str, Any], ...] = ()
 
     def train_config(self, mode: str):
         from swarmjax.train.config import preset
 
-        overrides: dict[str, Any] = {"mode": mode, "fixed_range_m": self.fixed_range_m}
+        clash = sorted(set(dict(self.overrides)) & set(STUDY_SETS))
+        if clash:
+            raise SwarmjaxError(f"the study sets {', '.join(clash)} itself; {STUDY_SETS[clash[0]]}")
+        overrides: dict[str, Any] = {**dict(self.overrides), "mode": mode, "fixed_range_m": self.fixed_range_m}
         if self.steps is not None:
             overrides["total_steps"] = self.steps
         return preset(self.preset, **overrides)
+
+    def record(self) -> dict[str, Any]:
+        """What ``study.json`` holds; a study without overrides records none, as studies did
+        before the field existed (so their folders stay reusable)."""
+        record = dataclasses.asdict(self)
+        if not self.overrides:
+            del record["overrides"]
+        return record
 
 
 def _stage_pareto(cfg: StudyConfig, folder: Path, results: dict) -> dict:
@@ -203,5 +226,5 @@ def run_codesign(out: str | Path, cfg: StudyConfig, *, log=print) -> dict:
 
         open_map(cfg.map_path)  # a bad map fails here, before any stage starts
     cfg.train_config("codesign")  # and so does an impossible training budget
-    run_stages(out, codesign_stages(cfg), dataclasses.asdict(cfg), log=log)
+    run_stages(out, codesign_stages(cfg), cfg.record(), log=log)
     return json.loads((Path(out) / "report.json").read_text())

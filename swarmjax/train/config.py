@@ -192,3 +192,36 @@ def preset(name: str, **overrides: Any) -> TrainConfig:
     if name not in PRESETS:
         raise SwarmjaxError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
     return PRESETS[name].replace(**overrides)
+
+
+def parse_overrides(
+    assignments: list[str] | tuple[str, ...], reserved: dict[str, str] | None = None
+) -> tuple[tuple[str, Any], ...]:
+    """``--set`` assignments as ``TrainConfig`` fields: ``["lr=5e-4", "anneal_lr=false"]`` ->
+    ``(("lr", 0.0005), ("anneal_lr", False))``.
+
+    Each value is read as its field's type, so ``"16"`` cannot land where an int belongs; whether
+    the resulting config is valid is checked by ``TrainConfig`` itself. ``reserved`` maps fields
+    that a command sets otherwise to a hint on how (``{"total_steps": "use --steps"}``): one setting
+    has one spelling per command.
+    """
+    reserved = reserved or {}
+    types = {f.name: type(f.default) for f in dataclasses.fields(TrainConfig)}
+    parsed = []
+    for text in assignments:
+        name, sep, value = text.partition("=")
+        if not sep or name not in types:
+            raise SwarmjaxError(f"--set wants FIELD=VALUE with a TrainConfig field, got {text!r}")
+        if name in reserved:
+            raise SwarmjaxError(f"--set {name}: {reserved[name]}")
+        kind = types[name]
+        try:
+            if kind is bool:
+                if value.lower() not in ("true", "false"):
+                    raise ValueError
+                parsed.append((name, value.lower() == "true"))
+            else:
+                parsed.append((name, kind(value)))
+        except ValueError:
+            raise SwarmjaxError(f"--set {name} wants a {kind.__name__}, got {value!r}") from None
+    return tuple(parsed)
