@@ -20,16 +20,16 @@ import json
 from pathlib import Path
 
 from swarmjax.io import write_json, write_text
+from swarmjax.study.report import interval_percent
 
 
 def _pct(e: dict) -> str:
-    lo, hi = (100 * min(1.0, max(0.0, v)) if v is not None else float("nan") for v in e["ci95"]["success_rate"])
-    return f"{100 * e['success_rate']:.1f} % [{lo:.1f}, {hi:.1f}]"
+    return f"{100 * e['success_rate']:.1f} % {interval_percent(e)}"
 
 
 def paper_network_cost(sizes: list[int], decisions_per_episode: float, fitness_episodes: int) -> dict:
     """Throughput of the paper's network in one vmap, and the paper protocol's hours at its best rate."""
-    from swarmjax.study import nested
+    from swarmjax.study import nested, nested_report
 
     paper = nested.NESTED_PRESETS["paper"]
     programs = nested.population_programs(paper.train_config(), None, fitness_episodes)
@@ -37,7 +37,7 @@ def paper_network_cost(sizes: list[int], decisions_per_episode: float, fitness_e
     fastest = max(rows, key=lambda r: r["steps_per_s"])
     return {
         "rows": rows,
-        "cost": nested.paper_protocol_cost(fastest["design_steps_per_s"], decisions_per_episode),
+        "cost": nested_report.paper_protocol_cost(fastest["design_steps_per_s"], decisions_per_episode),
         "note": "PPO updates only (scoring excluded); decisions per episode from the nested run",
     }
 

@@ -2,11 +2,12 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from swarmjax.errors import SwarmjaxError
 from swarmjax.study.codesign import StudyConfig, run_codesign
-from swarmjax.study.report import DECIDING_GAP, paper_comparison, scenario_split
+from swarmjax.study.report import DECIDING_GAP, interval_errors, interval_percent, paper_comparison, scenario_split
 
 TIMING_KEYS = {"pareto", "train_codesign", "train_fixed", "finalize", "evaluate", "total"}
 EVAL_KEYS = {"episodes", "success_rate", "reward_mean", "survival_rate", "completion_time_s", "ci95"}
@@ -118,3 +119,11 @@ def test_overrides_reach_both_trainings_but_not_what_the_study_sets(tmp_path):
         with pytest.raises(SwarmjaxError, match=f"the study sets {field} itself"):
             run_codesign(tmp_path / field, StudyConfig(overrides=((field, 1),)), log=lambda s: None)
         assert not (tmp_path / field).exists()
+
+
+def test_interval_helpers_clip_rates_and_give_one_seed_no_bar():
+    three_seeds = {"success_rate": 0.9, "ci95": {"success_rate": [0.85, 1.04]}}
+    one_seed = {"success_rate": 0.5, "ci95": {"success_rate": [None, None]}}
+    assert interval_percent(three_seeds) == "[85.0, 100.0] %"
+    assert interval_percent(one_seed) == "[n/a, n/a] %"
+    np.testing.assert_allclose(interval_errors([three_seeds, one_seed]), [[0.05, 0.0], [0.14, 0.0]])

@@ -162,16 +162,14 @@ def _stage_transfer(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
 
 def plot_ablations(path: Path, rows: dict[str, dict]) -> str:
     """Bar chart of test success rate per variant / transfer test with the 95 % intervals."""
-    from swarmjax.study.report import pyplot, save_figure
+    from swarmjax.study.report import interval_errors, pyplot, save_figure
 
     plt = pyplot()
     names = list(rows)
     rates = np.array([rows[n]["success_rate"] for n in names])
-    ci = [rows[n]["ci95"]["success_rate"] for n in names]
-    low = np.array([r - (c[0] if c[0] is not None else r) for r, c in zip(rates, ci)])
-    high = np.array([(c[1] if c[1] is not None else r) - r for r, c in zip(rates, ci)])
     fig, ax = plt.subplots(figsize=(1.3 * len(names) + 2, 3.6))
-    ax.bar(range(len(names)), rates, yerr=np.stack([low, high]), capsize=4, color="tab:blue", alpha=0.8)
+    errors = interval_errors([rows[n] for n in names])
+    ax.bar(range(len(names)), rates, yerr=errors, capsize=4, color="tab:blue", alpha=0.8)
     ax.set_xticks(range(len(names)), [n.replace("_", "\n") for n in names], fontsize=8)
     ax.set_ylim(0, 1)
     ax.set_ylabel("test success rate")

@@ -78,11 +78,8 @@ def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
     for ax, (key, label) in zip(axes, TEST_PANELS):
         values = [evaluations[n].get(key) for n in names]
         heights = [v if v is not None else 0.0 for v in values]
-        errs = []
-        for n, h in zip(names, heights):
-            low, high = evaluations[n]["ci95"].get(key, [None, None])
-            errs.append([h - low if low is not None else 0.0, high - h if high is not None else 0.0])
-        ax.bar(names, heights, yerr=np.asarray(errs).T, capsize=4, color=[POLICY_COLORS[n] for n in names])
+        errors = interval_errors([evaluations[n] for n in names], key)
+        ax.bar(names, heights, yerr=errors, capsize=4, color=[POLICY_COLORS[n] for n in names])
         ax.set_title(label, fontsize=9)
         ax.tick_params(axis="x", labelsize=8)
     with_intervals = any(low is not None for e in evaluations.values() for low, _ in e["ci95"].values())
@@ -159,8 +156,29 @@ def fmt(v, digits=2) -> str:
     return f"{v:.{digits}f}"
 
 
-def _hours(seconds: float) -> str:
-    return f"{seconds / 3600:.2f} h" if seconds >= 3600 else (f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.1f} s")
+def duration_text(seconds: float) -> str:
+    """``2.61 h``, ``5.8 min`` or ``3.7 s``: a time in the unit a reader would use."""
+    if seconds >= 3600:
+        return f"{seconds / 3600:,.2f} h"
+    return f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.1f} s"
+
+
+def interval_percent(result: dict) -> str:
+    """An evaluation's 95 % success interval as ``[69.1, 80.8] %``, clipped to [0, 100] (a
+    t-interval over few seeds can leave it; a rate cannot); ``n/a`` ends with one seed."""
+    lo, hi = (None if v is None else 100 * min(1.0, max(0.0, v)) for v in result["ci95"]["success_rate"])
+    return f"[{fmt(lo, 1)}, {fmt(hi, 1)}] %"
+
+
+def interval_errors(results: list[dict], key: str = "success_rate") -> np.ndarray:
+    """``[2, n]`` error-bar lengths below and above each result's ``key``, from its ``ci95``
+    (zero where a result has no interval)."""
+    errors = []
+    for result in results:
+        value = result.get(key) or 0.0
+        low, high = result["ci95"].get(key, [None, None])
+        errors.append([value - low if low is not None else 0.0, high - value if high is not None else 0.0])
+    return np.asarray(errors, dtype=float).reshape(-1, 2).T
 
 
 def effect_statement(codesign: dict, fixed: dict) -> str:
@@ -225,8 +243,8 @@ def paper_comparison(report: dict[str, Any]) -> list[dict[str, str]]:
         {"quantity": "training time per decision", "paper": f"{1e3 * paper_decision_s:.0f} ms",
          "swarmjax": f"{1e3 * train_s / max(decisions, 1):.2f} ms "
                      f"({paper_decision_s * decisions / train_s:.0f}x faster)"},
-        {"quantity": "whole study", "paper": _hours(paper.STAGE_SECONDS["total"]),
-         "swarmjax": f"{_hours(total_s)} ({paper.STAGE_SECONDS['total'] / total_s:.0f}x faster)"},
+        {"quantity": "whole study", "paper": duration_text(paper.STAGE_SECONDS["total"]),
+         "swarmjax": f"{duration_text(total_s)} ({paper.STAGE_SECONDS['total'] / total_s:.0f}x faster)"},
     ]
 
 
@@ -328,11 +346,8 @@ def _markdown(r: dict, results: dict) -> str:
         "|---|---|---|---|---|---|",
     ]
     for name, e in ev.items():
-        # A t-interval over few seeds can leave [0, 1]; a rate cannot.
-        lo, hi = (None if v is None else min(1.0, max(0.0, v)) for v in e["ci95"]["success_rate"])
         lines.append(
-            f"| {name} | {fmt(100 * e['success_rate'], 1)} % | [{fmt(100 * lo if lo is not None else None, 1)}, "
-            f"{fmt(100 * hi if hi is not None else None, 1)}] % | {fmt(e['reward_mean'])} | "
+            f"| {name} | {fmt(100 * e['success_rate'], 1)} % | {interval_percent(e)} | {fmt(e['reward_mean'])} | "
             f"{fmt(e['survival_rate'])} | {fmt(e['completion_time_s'], 0)} |"
         )
     t, ft = r["talents"], r["fixed_talents"]
@@ -413,8 +428,10 @@ def _markdown(r: dict, results: dict) -> str:
         ("total", "total", "total"),
     )
     for label, ours, theirs in rows:
-        lines.append(f"| {label} | {_hours(ts[ours])} | {_hours(ps[theirs]) if theirs else 'not reported'} |")
-    lines += ["", f"Total speed-up over the paper's {_hours(ps['total'])}: {ps['total'] / ts['total']:.0f}x.", ""]
+        theirs_text = duration_text(ps[theirs]) if theirs else "not reported"
+        lines.append(f"| {label} | {duration_text(ts[ours])} | {theirs_text} |")
+    speedup = ps["total"] / ts["total"]
+    lines += ["", f"Total speed-up over the paper's {duration_text(ps['total'])}: {speedup:.0f}x.", ""]
     lines += ["## Against the paper", "", "| | paper | swarmjax |", "|---|---|---|"]
     lines += [f"| {row['quantity']} | {row['paper']} | {row['swarmjax']} |" for row in r["against_paper"]]
     lines.append("")
