@@ -30,7 +30,8 @@ def test_tuned_program_computes_what_plain_jit_computes():
 
 
 @pytest.mark.parametrize(
-    "options", [{"xla_no_such_option_anywhere": 1}, {"xla_cpu_experimental_ynn_fusion_type": "LIBRARY_FUSION_TYPE_NONE_SUCH"}]
+    "options",
+    [{"xla_no_such_option_anywhere": 1}, {"xla_cpu_experimental_ynn_fusion_type": "LIBRARY_FUSION_TYPE_NONE_SUCH"}],
 )
 def test_an_option_xla_refuses_is_dropped_for_good(options):
     fn = cpu_tuned_jit(lambda x: x * 2.0, options)

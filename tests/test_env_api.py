@@ -91,7 +91,8 @@ def test_specs_match_observations(setup):
     env, _, reset, _ = setup
     _, ts = reset(jax.random.key(2), env.default_params())
     spec = env.observation_spec()
-    for s, x in zip(jax.tree.leaves(spec, is_leaf=lambda n: hasattr(n, "shape") and hasattr(n, "name")), jax.tree.leaves(ts.observation)):
+    is_spec = lambda n: hasattr(n, "shape") and hasattr(n, "name")  # noqa: E731
+    for s, x in zip(jax.tree.leaves(spec, is_leaf=is_spec), jax.tree.leaves(ts.observation)):
         assert s.shape == x.shape and jnp.dtype(s.dtype) == x.dtype, s.name
     assert env.action_spec().num_values == env.num_actions == 3 * env.config.n_bld
     assert ts.first() and bool(jnp.any(ts.observation.action_mask))

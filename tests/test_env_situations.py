@@ -66,7 +66,7 @@ def test_rescue_by_indoor_search_gives_eq12_reward(world):
 def test_uav_detection_makes_belief_one_hot_and_ugvs_converge(world):
     far = world["far"]
     scen = make_scenario(
-        world["city"], CONFIG, suspects=[int(far[0]), int(far[1]), int(far[2])], goal=1, uav_robots=(6,), ugv_robots=(3,)
+        world["city"], CONFIG, suspects=[int(n) for n in far[:3]], goal=1, uav_robots=(6,), ugv_robots=(3,)
     )
     # UAV to the goal, the UGV to another suspect; then first-valid orders.
     state, ts, history = _run(world, scen, [AGGRESSIVE * B + 1, AGGRESSIVE * B + 2])
@@ -103,7 +103,8 @@ def _route_through_bomb(world):
 def test_bomb_destroys_ugvs_on_the_aggressive_route(world):
     bld, node = _route_through_bomb(world)
     scen = make_scenario(
-        world["city"], CONFIG, suspects=[bld], goal=0, uav_robots=(), ugv_robots=(5,), adversaries=[("bomb", [node], 30.0, 0.0)]
+        world["city"], CONFIG, suspects=[bld], goal=0, uav_robots=(), ugv_robots=(5,),
+        adversaries=[("bomb", [node], 30.0, 0.0)],
     )
     state, ts, _ = _run(world, scen, [AGGRESSIVE * B + 0])
     assert int(state.platoons.robots[U]) == 0 and int(state.platoons.status[U]) == DEAD
@@ -138,7 +139,9 @@ def test_smoke_slows_uavs_and_hides_them_from_dynamic_adversaries(world):
     target = int(world["far"][0])
 
     def ticks(adversaries, n):
-        scen = make_scenario(city, hot, suspects=[target], goal=0, uav_robots=(4, 4), ugv_robots=(4,), adversaries=adversaries)
+        scen = make_scenario(
+            city, hot, suspects=[target], goal=0, uav_robots=(4, 4), ugv_robots=(4,), adversaries=adversaries
+        )
         state, _ = world["reset"](jax.random.key(0), world["env"].default_params(), scen)
         # Platoon 0 flies off; platoon 1 hovers at the depot (ordered to search the depot's building).
         state = state.replace(platoons=dynamics.give_order(hot, scen, state.platoons, 0, AGGRESSIVE * B))

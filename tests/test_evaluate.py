@@ -32,7 +32,9 @@ def test_evaluate_reports_metrics_with_intervals(setup):
         talents.append(True)  # traced once: params_fn is part of the jitted rollout
         return p.replace(talents=p.talents.at[1].set(jax.random.uniform(key, minval=15.0, maxval=30.0)))
 
-    result = evaluate(env, random_policy, scenarios=bank, episodes=24, seeds=3, key=jax.random.key(0), params_fn=params_fn)
+    result = evaluate(
+        env, random_policy, scenarios=bank, episodes=24, seeds=3, key=jax.random.key(0), params_fn=params_fn
+    )
     assert talents and result["episodes"] == 72 and result["seeds"] == 3 and len(result["per_seed"]) == 3
     assert 0.0 <= result["success_rate"] <= 1.0 and 0.0 <= result["survival_rate"] <= 1.0
     assert -1.0 <= result["reward_mean"] <= 2.0
@@ -84,7 +86,9 @@ def test_policies_tested_together_meet_what_each_meets_alone(setup):
         "random": Entrant(lambda _p, k, obs: random_policy(k, obs), seeds=3),
     }
     # Recording an episode for a replay changes nothing else.
-    together = evaluate_entrants(env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1), replay={"greedy": (1, 2)})
+    together = evaluate_entrants(
+        env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1), replay={"greedy": (1, 2)}
+    )
     assert len(traces) == 1
     assert together["greedy_again"]["per_seed"] == together["greedy"]["per_seed"]  # same keys, same episodes
     alone = evaluate(env, greedy_policy, scenarios=bank, episodes=6, seeds=2, key=jax.random.key(1))
@@ -120,7 +124,8 @@ def test_bad_arguments(setup):
     with pytest.raises(SwarmjaxError):
         evaluate(env, random_policy, scenarios=bank, episodes=0, seeds=1, key=jax.random.key(0))
     with pytest.raises(SwarmjaxError):
-        evaluate_entrants(env, {"none": Entrant(random_policy, seeds=0)}, scenarios=bank, episodes=4, key=jax.random.key(0))
+        none = {"none": Entrant(random_policy, seeds=0)}
+        evaluate_entrants(env, none, scenarios=bank, episodes=4, key=jax.random.key(0))
 
 
 def test_cli_flies_a_baseline_with_given_talents(capsys, tmp_path):

@@ -36,8 +36,8 @@ def test_bad_overrides_are_refused_by_name(assignment, message):
 def test_the_script_refuses_a_bad_override_with_one_line_and_writes_nothing(tmp_path):
     out = tmp_path / "sweep"
     proc = subprocess.run(
-        [sys.executable, str(EXPERIMENTS / "ablations.py"), "--variants", "codesign", "--transfers", "", "--set", "num_steps=0",
-         "--out", str(out)],
+        [sys.executable, str(EXPERIMENTS / "ablations.py"), "--variants", "codesign", "--transfers", "",
+         "--set", "num_steps=0", "--out", str(out)],
         capture_output=True, text=True,
     )
     assert proc.returncode == 2

@@ -268,7 +268,8 @@ def test_two_device_training_with_the_real_simulator(tmp_path):
         assert len(jax.devices()) == 2
         learned = train_run({str(tmp_path / "run")!r}, TINY.replace(total_steps=32 * 8 * 2), devices=2, progress=False)
         rows = [json.loads(l) for l in open({str(tmp_path / "run" / "metrics.jsonl")!r})]
-        print(json.dumps({{"rows": len(rows), "range_m": learned["range_m"], "episodes": sum(r["episodes"] for r in rows)}}))
+        episodes = sum(r["episodes"] for r in rows)
+        print(json.dumps({{"rows": len(rows), "range_m": learned["range_m"], "episodes": episodes}}))
         """
     )
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}

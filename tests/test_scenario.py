@@ -218,7 +218,8 @@ def test_impossible_configurations(city):
         make_scenario(city, EnvConfig(), suspects=[0, 1], goal=0, ugv_robots=())
     with pytest.raises(SwarmjaxError, match="the same building"):
         make_scenario(city, EnvConfig(), suspects=[0, 0], goal=0)
-    assert make_scenario(city, EnvConfig(), suspects=[0, 1], goal=1, adversaries=[("bomb", [3], 30.0, 0.0)]).adv_type[0] == ADV_BOMB
+    scenario = make_scenario(city, EnvConfig(), suspects=[0, 1], goal=1, adversaries=[("bomb", [3], 30.0, 0.0)])
+    assert scenario.adv_type[0] == ADV_BOMB
 
 
 def test_cli_bad_map_is_one_error_line(tmp_path):

@@ -34,7 +34,9 @@ def add_arguments(parser) -> None:
         "--map-sizes", default=",".join(map(str, DEFAULT_MAP_SIZES)), help="N_max of procedural maps ('' to skip)"
     )
     parser.add_argument("--map-batch", type=int, default=1024, help="batch size of the map-size rows")
-    parser.add_argument("--dt", type=float, default=None, help="longest tick in seconds (EnvConfig.dt; 1e9 = pure events)")
+    parser.add_argument(
+        "--dt", type=float, default=None, help="longest tick in seconds (EnvConfig.dt; 1e9 = pure events)"
+    )
     parser.add_argument(
         "--devices", type=int, default=1, help="devices to split each batch over (on a CPU: host devices, one per core)"
     )

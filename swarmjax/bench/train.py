@@ -25,7 +25,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--updates", type=int, default=3, help="PPO updates timed per mode")
     parser.add_argument("--sb3-steps", type=int, default=2048, help="SB3 PPO timesteps timed (one rollout + update)")
     parser.add_argument(
-        "--devices", type=int, default=1, help="also time training with the env batch split over this many devices (CPU: one per core)"
+        "--devices", type=int, default=1,
+        help="also time training with the env batch split over this many devices (CPU: one per core)",
     )
 
 
@@ -89,11 +90,15 @@ def _sb3_rate(config, steps: int, network: str) -> tuple[float | None, str]:
 
         sizes = {"width": config.width, "moments": config.moments, "hops": config.hops}
         kwargs = {
-            "policy_kwargs": {"features_extractor_class": GcapcnExtractor, "features_extractor_kwargs": sizes, "net_arch": []},
+            "policy_kwargs": {
+                "features_extractor_class": GcapcnExtractor, "features_extractor_kwargs": sizes, "net_arch": []
+            },
             "n_epochs": config.update_epochs,
             "batch_size": min(config.minibatch_size, n_steps),
         }
-        note = f"SB3 PPO, GCAPCN encoders h={config.width}, {config.update_epochs} epochs, one env (the Gymnasium adapter)"
+        note = (
+            f"SB3 PPO, GCAPCN encoders h={config.width}, {config.update_epochs} epochs, one env (the Gymnasium adapter)"
+        )
     else:
         kwargs = {"batch_size": 64}
         note = "SB3 PPO, default MultiInputPolicy (64-64 MLP), 10 epochs, one env (the Gymnasium adapter)"
@@ -147,7 +152,9 @@ def run(args) -> dict:
             print(f"{key:>32}: {'n/a' if value is None else f'{value:,.0f}'}")
         print(f"{'env share of time':>32}: {result['env_fraction']:.0%}")
         print(f"{'paper 3M steps':>32}: {result['paper_3M_steps_s'] / 60:.1f} min (paper: 160 h)")
-        labels = (("speedup", "sb3_note", "vs SB3 (same network)"), ("speedup_vs_mlp", "sb3_mlp_note", "vs SB3 (its MLP)"))
+        labels = (
+            ("speedup", "sb3_note", "vs SB3 (same network)"), ("speedup_vs_mlp", "sb3_mlp_note", "vs SB3 (its MLP)")
+        )
         for key, note_key, label in labels:
             value = result[key]
             print(f"{label:>32}: {'n/a (' + result[note_key] + ')' if value is None else f'{value:.0f}x'}")

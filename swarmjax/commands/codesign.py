@@ -6,7 +6,9 @@ import argparse
 
 
 def register(sub) -> None:
-    p = sub.add_parser("codesign", help="run the co-design study: Pareto, training, baseline, MDPSO, evaluation, report")
+    p = sub.add_parser(
+        "codesign", help="run the co-design study: Pareto, training, baseline, MDPSO, evaluation, report"
+    )
     p.add_argument("--preset", choices=("quick", "paper"), default="quick", help="training preset (default quick)")
     p.add_argument("--map", dest="map_path", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
     p.add_argument("--seeds", type=int, default=3, help="training seeds per policy (default 3)")

@@ -23,7 +23,9 @@ def register(sub) -> None:
     p.add_argument("--policy", choices=("random", "greedy"), help="a baseline policy instead of a RUN")
     p.add_argument("--map", metavar="MAP", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
     p.add_argument("--scenarios", choices=("test", "train"), default="test")
-    p.add_argument("--talents", metavar="S,C,R", help="with --policy: the design it flies (search speed, cruise m/s, range m)")
+    p.add_argument(
+        "--talents", metavar="S,C,R", help="with --policy: the design it flies (search speed, cruise m/s, range m)"
+    )
     p.add_argument("--episodes", type=int, default=250, help="episodes per seed (default 250)")
     p.add_argument("--seeds", type=int, default=5, help="independent seeds for the 95%% intervals (default 5)")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")

@@ -543,7 +543,8 @@ def _stream_uniforms(key: jnp.ndarray, stream: jnp.ndarray, shapes) -> list[jnp.
     """
     sizes = [math.prod(s) for s in shapes]
     half = -(-sum(sizes) // 2)  # each counter pair hashes to two words
-    bits = jnp.concatenate(threefry2x32(key[0], key[1], jnp.full(half, stream, jnp.uint32), jnp.arange(half, dtype=jnp.uint32)))
+    counters = (jnp.full(half, stream, jnp.uint32), jnp.arange(half, dtype=jnp.uint32))
+    bits = jnp.concatenate(threefry2x32(key[0], key[1], *counters))
     flat = unit_float(bits)
     starts = np.cumsum([0] + sizes)
     return [flat[a : a + size].reshape(shape) for a, size, shape in zip(starts, sizes, shapes)]

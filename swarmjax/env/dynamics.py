@@ -346,7 +346,7 @@ def _run_batched(config: EnvConfig, city: CityMap, state: State, batch: int):
     def tick_lanes(st, reach, lane, live):
         key, sub = jax.vmap(adversaries.split_key)(st.key)
         st = st.replace(key=key)
-        pend = jax.vmap(lambda s, l: _advance(config, city, s, (*tables, l)))(st, lane)
+        pend = jax.vmap(lambda s, lane_table: _advance(config, city, s, (*tables, lane_table)))(st, lane)
         seen_by, dt = pend.exposure.seen_by, pend.dt
         possible = jnp.any(jax.vmap(adversaries.may_hit)(seen_by, dt) & live)
         hit = jax.lax.cond(

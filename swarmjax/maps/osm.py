@@ -321,7 +321,9 @@ def _finish(multigraph, buildings_gdf, opts: ImportOptions, *, name: str, source
     return city, info
 
 
-def import_file(path: str | Path, opts: ImportOptions = ImportOptions(), *, name: str | None = None) -> tuple[CityMap, MapInfo]:
+def import_file(
+    path: str | Path, opts: ImportOptions = ImportOptions(), *, name: str | None = None
+) -> tuple[CityMap, MapInfo]:
     """Import a local ``.osm`` or ``.osm.pbf`` file (offline).
 
     Raises:
@@ -365,7 +367,9 @@ def import_place(place: str, opts: ImportOptions = ImportOptions()) -> tuple[Cit
     return _finish(graph, gdf, opts, name=place, source=f"place {place!r}")
 
 
-def import_bbox(bbox: tuple[float, float, float, float], opts: ImportOptions = ImportOptions()) -> tuple[CityMap, MapInfo]:
+def import_bbox(
+    bbox: tuple[float, float, float, float], opts: ImportOptions = ImportOptions()
+) -> tuple[CityMap, MapInfo]:
     """Import a bounding box ``(north, south, east, west)`` in degrees (needs internet)."""
     ox = _require_osmnx()
     north, south, east, west = bbox

@@ -52,5 +52,7 @@ def building_features(obs: Observation) -> jnp.ndarray:
     same = jnp.where(acting_uav, uav_bound, ugv_bound)
     other = jnp.where(acting_uav, ugv_bound, uav_bound)
     open_by_class = jnp.swapaxes(obs.action_mask.reshape(*obs.action_mask.shape[:-1], 3, n_bld), -1, -2)
-    features = [obs.buildings[..., KEPT], rel, distance, same[..., None], other[..., None], open_by_class.astype(jnp.float32)]
+    features = [
+        obs.buildings[..., KEPT], rel, distance, same[..., None], other[..., None], open_by_class.astype(jnp.float32)
+    ]
     return jnp.where(obs.bld_mask[..., None], jnp.concatenate(features, -1), 0.0)

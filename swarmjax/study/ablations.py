@@ -86,7 +86,8 @@ class AblationConfig:
         unknown = [v for v in self.variants if v not in VARIANTS] + [t for t in self.transfers if t not in TRANSFERS]
         if unknown:
             raise SwarmjaxError(
-                f"unknown ablation(s) {', '.join(unknown)}; variants: {', '.join(VARIANTS)}; transfers: {', '.join(TRANSFERS)}"
+                f"unknown ablation(s) {', '.join(unknown)}; variants: {', '.join(VARIANTS)}; "
+                f"transfers: {', '.join(TRANSFERS)}"
             )
         if self.transfers and "codesign" not in self.variants:
             raise SwarmjaxError("the transfer tests use the codesign variant; include it or pass no transfers")
@@ -136,7 +137,8 @@ def _train_and_test(cfg: AblationConfig, variant: str) -> Callable[[Path, dict],
         )
         city, _ = open_map(cfg.map_path)
         bank = scenario_bank(city, EnvConfig(), "test").generator()
-        result = evaluate_run(folder, SwarmEnv(city, generator=bank), bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7))
+        env = SwarmEnv(city, generator=bank)
+        result = evaluate_run(folder, env, bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7))
         write_json(folder / "test.json", result)
         return {"run": str(folder), "test": result}
 
@@ -182,10 +184,8 @@ def _stage_report(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
         root = folder.parent
         rows = {v: results[v]["test"] for v in cfg.variants}
         rows.update({f"transfer: {t}": results["transfer"][t] for t in cfg.transfers})
-        table = {
-            name: {k: r[k] for k in ("success_rate", "reward_mean", "survival_rate", "completion_time_s", "ci95", "talents")}
-            for name, r in rows.items()
-        }
+        kept = ("success_rate", "reward_mean", "survival_rate", "completion_time_s", "ci95", "talents")
+        table = {name: {k: r[k] for k in kept} for name, r in rows.items()}
         write_json(root / "ablations.json", table)
         lines = [
             f"# Ablations ({cfg.preset} preset, {cfg.seeds} seeds, {cfg.episodes} test episodes per seed)",
@@ -198,7 +198,9 @@ def _stage_report(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
         for name, r in rows.items():
             lo, hi = r["ci95"]["success_rate"]
             ci = "" if lo is None else f" [{lo:.3f}, {hi:.3f}]"
-            lines.append(f"| {name} | {r['success_rate']:.3f}{ci} | {r['reward_mean']:.3f} | {r['survival_rate']:.3f} |")
+            lines.append(
+                f"| {name} | {r['success_rate']:.3f}{ci} | {r['reward_mean']:.3f} | {r['survival_rate']:.3f} |"
+            )
         (root / "ablations.md").write_text("\n".join(lines) + "\n")
         return {"figure": plot_ablations(root / "fig_ablations.png", rows), "table": "ablations.md"}
 

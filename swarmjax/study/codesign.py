@@ -101,7 +101,9 @@ def _stage_pareto(cfg: StudyConfig, folder: Path, results: dict) -> dict:
         jax.random.PRNGKey(cfg.seed), runs=cfg.pareto_runs, pop=cfg.pareto_pop, gens=cfg.pareto_gens
     )
     compute_s = time.perf_counter() - t0
-    facts = pareto.protocol_facts(protocol, seed=cfg.seed, runs=cfg.pareto_runs, pop=cfg.pareto_pop, gens=cfg.pareto_gens)
+    facts = pareto.protocol_facts(
+        protocol, seed=cfg.seed, runs=cfg.pareto_runs, pop=cfg.pareto_pop, gens=cfg.pareto_gens
+    )
     pareto.save_pareto(folder / "pareto.npz", protocol.model, extra=facts)
     np.savetxt(folder / "front.csv", protocol.talents, delimiter=",", header=",".join(TALENT_NAMES), comments="")
     lo, hi = (np.asarray(a) for a in pareto.talent_bounds(protocol.model))
@@ -187,7 +189,8 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
         trajectory = out[name].pop("replay")
         path = folder.parent / f"fig_replay_{name}.png"
         outcome = "rescued" if trajectory.success else "failed"
-        replay_png(path, city, trajectory, title=f"{name}: test scenario {hardest} ({outcome}, {trajectory.time_s:.0f} s)")
+        title = f"{name}: test scenario {hardest} ({outcome}, {trajectory.time_s:.0f} s)"
+        replay_png(path, city, trajectory, title=title)
         written[name] = path.name
         out[name] = run_result(out[name], entrant, chosen)
     for name in entrants:

@@ -14,7 +14,9 @@ import numpy as np
 
 from swarmjax.io import write_json, write_text
 from swarmjax.study import paper
-from swarmjax.study.report import duration_text, fmt, interval_errors, interval_percent, pyplot, save_figure
+from swarmjax.study.report import (
+    duration_text, fmt, interval_errors, interval_percent, pyplot, result_cells, save_figure
+)
 
 if TYPE_CHECKING:
     from swarmjax.study.nested import NestedConfig
@@ -278,24 +280,16 @@ def _markdown(r: dict, history: list[dict]) -> str:
         "",
         "| policy | success rate | 95 % CI | reward | survival | completion time (s) | training decisions |",
         "|---|---|---|---|---|---|---|",
-        f"| nested best design | {fmt(100 * n['success_rate'], 1)} % | {interval_percent(n)} | {fmt(n['reward_mean'])} | "
-        f"{fmt(n['survival_rate'])} | {fmt(n['completion_time_s'], 0)} | "
-        f"{r['compute']['env_steps_search']:,} (search) + {r['compute']['env_steps_final']:,} (re-training) |",
+        f"| nested best design | {result_cells(n)} | {r['compute']['env_steps_search']:,} (search) + "
+        f"{r['compute']['env_steps_final']:,} (re-training) |",
     ]
     for name, cmp in (r["comparison"] or {}).items():
         for label, key in (("co-design", "codesign"), ("fixed design", "fixed")):
             e = cmp[key]
-            lines.append(
-                f"| {label} ({name} budget) | {fmt(100 * e['success_rate'], 1)} % | {interval_percent(e)} | "
-                f"{fmt(e['reward_mean'])} | {fmt(e['survival_rate'])} | {fmt(e['completion_time_s'], 0)} | "
-                f"{cmp['env_steps_codesign']:,} |"
-            )
+            lines.append(f"| {label} ({name} budget) | {result_cells(e)} | {cmp['env_steps_codesign']:,} |")
     if r["comparison"]:
         for name, e in next(iter(r["comparison"].values()))["baselines"].items():
-            lines.append(
-                f"| {name} policy | {fmt(100 * e['success_rate'], 1)} % | {interval_percent(e)} | {fmt(e['reward_mean'])} | "
-                f"{fmt(e['survival_rate'])} | {fmt(e['completion_time_s'], 0)} | - |"
-            )
+            lines.append(f"| {name} policy | {result_cells(e)} | - |")
         lines += ["", "![comparison](fig_compare.png)"]
     d, t = r["design"], r["talents"]
     lines += [
@@ -344,7 +338,8 @@ def _markdown(r: dict, history: list[dict]) -> str:
         "|---|---|---|---|---|",
         *[
             f"| {row['population']} | {row['steps_per_s']:,.0f} | {row['design_steps_per_s']:,.0f} | "
-            f"{row['designs_per_hour']:,.1f} | {duration_text(row['compile_s']) if row['compile_s'] > 0.5 else 'reused'} |"
+            f"{row['designs_per_hour']:,.1f} | "
+            f"{duration_text(row['compile_s']) if row['compile_s'] > 0.5 else 'reused'} |"
             for row in r["throughput"]
         ],
         "",

@@ -139,7 +139,8 @@ def plot_mdpso(path: Path, finalize: dict[str, dict]) -> str:
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, res in finalize.items():
         h = np.asarray(res["history"], float)
-        ax.plot(np.arange(1, len(h) + 1), np.where(np.isfinite(h), h, np.nan), label=name, color=POLICY_COLORS.get(name))
+        drawn = np.where(np.isfinite(h), h, np.nan)  # an infinite error is a gap, not an axis limit
+        ax.plot(np.arange(1, len(h) + 1), drawn, label=name, color=POLICY_COLORS.get(name))
     ax.set_yscale("log")
     ax.set_xlabel("MDPSO iteration")
     ax.set_ylabel("best normalised talent error")
@@ -168,6 +169,14 @@ def interval_percent(result: dict) -> str:
     t-interval over few seeds can leave it; a rate cannot); ``n/a`` ends with one seed."""
     lo, hi = (None if v is None else 100 * min(1.0, max(0.0, v)) for v in result["ci95"]["success_rate"])
     return f"[{fmt(lo, 1)}, {fmt(hi, 1)}] %"
+
+
+def result_cells(result: dict) -> str:
+    """An evaluation as the table cells ``success % | 95 % CI | reward | survival | completion s``."""
+    return (
+        f"{fmt(100 * result['success_rate'], 1)} % | {interval_percent(result)} | {fmt(result['reward_mean'])} | "
+        f"{fmt(result['survival_rate'])} | {fmt(result['completion_time_s'], 0)}"
+    )
 
 
 def interval_errors(results: list[dict], key: str = "success_rate") -> np.ndarray:
@@ -288,7 +297,8 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     replays = results["evaluate"].get("replays", {})
     figures.update({f"replay_{k}": replays[k] for k in ("codesign", "fixed") if k in replays})
 
-    timings = {k: float(results[k]["seconds"]) for k in ("pareto", "train_codesign", "train_fixed", "finalize", "evaluate")}
+    stages = ("pareto", "train_codesign", "train_fixed", "finalize", "evaluate")
+    timings = {k: float(results[k]["seconds"]) for k in stages}
     timings["total"] = float(sum(timings.values()))
     device = device_info()
     report = {
@@ -333,7 +343,8 @@ def _markdown(r: dict, results: dict) -> str:
         "# swarmjax co-design study",
         "",
         f"Preset `{r['config']['preset']}`, {r['config']['seeds']} training seeds per policy, "
-        f"{r['config']['episodes']} test episodes per seed, map `{r['config']['map_path'] or 'embedded central Helsinki'}`. "
+        f"{r['config']['episodes']} test episodes per seed, "
+        f"map `{r['config']['map_path'] or 'embedded central Helsinki'}`. "
         f"Machine: {r['device']['summary']} ({platform.python_version()}).",
         *([f"Both trainings also set {', '.join(f'{k}={v}' for k, v in r['config']['overrides'])}."]
           if r["config"]["overrides"] else []),
@@ -346,10 +357,7 @@ def _markdown(r: dict, results: dict) -> str:
         "|---|---|---|---|---|---|",
     ]
     for name, e in ev.items():
-        lines.append(
-            f"| {name} | {fmt(100 * e['success_rate'], 1)} % | {interval_percent(e)} | {fmt(e['reward_mean'])} | "
-            f"{fmt(e['survival_rate'])} | {fmt(e['completion_time_s'], 0)} |"
-        )
+        lines.append(f"| {name} | {result_cells(e)} |")
     t, ft = r["talents"], r["fixed_talents"]
     lines += [
         "",
@@ -376,8 +384,10 @@ def _markdown(r: dict, results: dict) -> str:
         "",
         "| | search speed | cruise speed (m/s) | range (km) |",
         "|---|---|---|---|",
-        f"| co-design (learned) | {t['search_speed']:.3f} | {t['cruise_speed_mps']:.2f} | {t['range_m'] / 1000:.2f} |",
-        f"| fixed design (Pareto point) | {ft['search_speed']:.3f} | {ft['cruise_speed_mps']:.2f} | {ft['range_m'] / 1000:.2f} |",
+        *(
+            f"| {label} | {x['search_speed']:.3f} | {x['cruise_speed_mps']:.2f} | {x['range_m'] / 1000:.2f} |"
+            for label, x in (("co-design (learned)", t), ("fixed design (Pareto point)", ft))
+        ),
         "",
         "Learned talents per training seed: "
         + "; ".join(

@@ -107,7 +107,9 @@ class TrainConfig:
             if getattr(self, name) < 1:
                 raise SwarmjaxError(f"TrainConfig.{name} must be at least 1, got {getattr(self, name)}")
         if not 1 <= self.train_scenarios <= MAX_TRAIN_SCENARIOS:
-            raise SwarmjaxError(f"TrainConfig.train_scenarios must be 1..{MAX_TRAIN_SCENARIOS}, got {self.train_scenarios}")
+            raise SwarmjaxError(
+                f"TrainConfig.train_scenarios must be 1..{MAX_TRAIN_SCENARIOS}, got {self.train_scenarios}"
+            )
         for name in ("greedy_prior", "pointer_init_scale"):
             if getattr(self, name) < 0:
                 raise SwarmjaxError(f"TrainConfig.{name} must be non-negative, got {getattr(self, name)}")
@@ -124,7 +126,8 @@ class TrainConfig:
             )
         if self.width % self.heads:
             raise SwarmjaxError(f"width ({self.width}) must be divisible by heads ({self.heads})")
-        if not (self.lr > 0 and self.talent_lr > 0 and 0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1 and self.clip_eps > 0):
+        rates_ok = self.lr > 0 and self.talent_lr > 0 and self.clip_eps > 0
+        if not (rates_ok and 0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
             raise SwarmjaxError("need lr > 0, talent_lr > 0, 0 < gamma <= 1, 0 <= gae_lambda <= 1 and clip_eps > 0")
 
     @property

@@ -218,9 +218,8 @@ def make_optimizer(config: TrainConfig) -> optax.GradientTransformation:
         return optax.adam(schedule, eps=1e-5)
 
     def labels(params: Any) -> Any:
-        return jax.tree_util.tree_map_with_path(
-            lambda path, _: "talent" if any(getattr(k, "key", None) == "talent_head" for k in path) else "policy", params
-        )
+        in_talent_head = lambda path: any(getattr(k, "key", None) == "talent_head" for k in path)  # noqa: E731
+        return jax.tree_util.tree_map_with_path(lambda path, _: "talent" if in_talent_head(path) else "policy", params)
 
     split = optax.multi_transform({"policy": adam(config.lr), "talent": adam(config.talent_lr)}, labels)
     return optax.chain(optax.clip_by_global_norm(config.max_grad_norm), split)

@@ -63,14 +63,17 @@ def build_env(
 
 
 @functools.lru_cache(maxsize=4)
-def _cached_env(map_path: str | None, env_config: EnvConfig, fresh_victims: bool, train_scenarios: int) -> AutoResetWrapper:
+def _cached_env(
+    map_path: str | None, env_config: EnvConfig, fresh_victims: bool, train_scenarios: int
+) -> AutoResetWrapper:
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
     from swarmjax.scenario.generator import BankGenerator
 
     city, _ = open_map(map_path)
     bank = scenario_bank(city, env_config, "train", size=train_scenarios)
-    return AutoResetWrapper(SwarmEnv(city, env_config, generator=BankGenerator(bank.scenarios, shuffle_goals=fresh_victims)))
+    generator = BankGenerator(bank.scenarios, shuffle_goals=fresh_victims)
+    return AutoResetWrapper(SwarmEnv(city, env_config, generator=generator))
 
 
 def training_env(config: TrainConfig, map_path: str | None) -> AutoResetWrapper:
@@ -158,7 +161,9 @@ class Compiled:
             self.init = cpu_tuned_jit(seeded(self.trainer.init), RUN_ONCE)
             self.chunk = cpu_tuned_jit(over_seeds(lambda s: self.trainer.update_chunk(s, chunk)))
             return
-        self.trainer = make_trainer(config, env, decode=decode, num_envs=config.num_envs // devices, axis_name=DATA_AXIS)
+        self.trainer = make_trainer(
+            config, env, decode=decode, num_envs=config.num_envs // devices, axis_name=DATA_AXIS
+        )
         mesh = Mesh(np.asarray(available[:devices]), (DATA_AXIS,))
         replicated = PartitionSpec()
         # Environments are split over devices (axis 1, after seeds); the rest is replicated.
@@ -190,7 +195,9 @@ class Compiled:
         return jax.eval_shape(self.init, *self._init_args(seed, codesign, design))
 
 
-def compiled_for(config: TrainConfig, env: Any, seeds: int, devices: int, chunk: int, decode: Decoder | None) -> Compiled:
+def compiled_for(
+    config: TrainConfig, env: Any, seeds: int, devices: int, chunk: int, decode: Decoder | None
+) -> Compiled:
     """The programs of a setting, shared by every run of it in this process: a resume after an
     interrupt in a notebook, repeated runs, and, with a decoder, both modes (a study's two
     trainings compile once)."""
