@@ -5,6 +5,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from swarmjax.errors import SwarmjaxError
 from swarmjax.study.ablations import AblationConfig
@@ -21,6 +23,14 @@ def test_overrides_take_their_fields_types_and_reach_every_variant():
         train = cfg.train_config(variant)
         assert (train.num_steps, train.lr, train.anneal_lr, train.encoder) == (16, 5e-4, False, "mlp")
     assert cfg.train_config("fixed_talents").mode == "fixed"
+
+
+@given(
+    lr=st.floats(min_value=1e-9, max_value=1.0, allow_nan=False), steps=st.integers(1, 10**6), anneal=st.booleans()
+)
+def test_overrides_read_back_what_was_written(lr, steps, anneal):
+    text = [f"lr={lr!r}", f"num_steps={steps}", f"anneal_lr={str(anneal).lower()}"]
+    assert parse_overrides(text) == (("lr", lr), ("num_steps", steps), ("anneal_lr", anneal))
 
 
 @pytest.mark.parametrize(
