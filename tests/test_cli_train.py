@@ -108,9 +108,15 @@ def test_bad_input_is_one_error_line(runs, tmp_path, capsys):
     assert main(["codesign", "--devices", "-1", "--out", str(tmp_path / "s")]) == 2
     assert main(["train", "--mode", "codesign", "--train-scenarios", "1001", "--out", str(tmp_path / "b")]) == 2
     assert main(["train", "--mode", "codesign", "--set", "greedy_prior=-1", "--out", str(tmp_path / "g")]) == 2
+    missing = str(tmp_path / "none.npz")
+    assert main(["train", "--mode", "codesign", "--pareto", missing, "--out", str(tmp_path / "p")]) == 2
+    # another Pareto model than the run was trained with
+    resume = ["train", "--mode", "codesign", "--seeds", str(SEEDS), "--checkpoint-every", "0", "--no-progress"]
+    assert main([*resume, "--resume", "--pareto", str(pareto.DEFAULT_PATH), "--out", str(whole)]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
-    assert len(errors) == 8 and all(line.startswith("error: ") for line in errors)
-    assert not any((tmp_path / name).exists() for name in ("d", "s", "b", "g"))
+    assert len(errors) == 10 and all(line.startswith("error: ") for line in errors)
+    assert "does not exist" in errors[8] and "(pareto_model)" in errors[9]
+    assert not any((tmp_path / name).exists() for name in ("d", "s", "b", "g", "p"))
 
 
 @pytest.mark.parametrize("command", [["train", "--mode", "fixed"], ["codesign"]])

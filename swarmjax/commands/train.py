@@ -1,6 +1,6 @@
 """``swarmjax train``: talent-infused PPO (or the fixed-design baseline) on a map, with checkpoints.
 
-    swarmjax train --mode codesign|fixed [--map MAP.npz] [--preset quick|paper] [--steps N]
+    swarmjax train --mode codesign|fixed [--map MAP.npz] [--pareto MODEL.npz] [--preset quick|paper] [--steps N]
                    [--train-scenarios S] [--seeds K] [--devices N|auto] [--set FIELD=VALUE ...]
                    --out RUN [--resume]
 """
@@ -18,6 +18,10 @@ def register(sub) -> None:
     p = sub.add_parser("train", help="train the talent-infused policy (or the fixed-design baseline)")
     p.add_argument("--mode", choices=MODES, required=True, help="codesign: learn talents too; fixed: the 5 km baseline")
     p.add_argument("--map", metavar="MAP", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
+    p.add_argument(
+        "--pareto", metavar="MODEL.npz",
+        help="talent Pareto model from `swarmjax pareto` (decoder and fixed design; default: the shipped one)",
+    )
     p.add_argument("--preset", choices=tuple(PRESETS), default="quick", help="hyper-parameters (default: quick)")
     p.add_argument("--steps", type=int, metavar="N", help="environment decisions per seed (default: the preset's)")
     p.add_argument(
@@ -63,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         config,
         map_path=args.map,
+        pareto_model=args.pareto,
         seeds=args.seeds,
         devices=devices,
         seed=args.seed,

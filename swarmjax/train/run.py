@@ -87,6 +87,8 @@ def talent_space(config: TrainConfig, model_path: str | Path | None = None) -> d
     from swarmjax.design import pareto
 
     path = Path(pareto.DEFAULT_PATH if model_path is None else model_path).absolute()
+    if not path.is_file():
+        raise SwarmjaxError(f"Pareto model file {path} does not exist; create one with `swarmjax pareto --out DIR`")
     model, decode = _pareto_model(str(path), path.stat().st_mtime_ns)
     talents, _ = pareto.point_with_range(model, config.fixed_range_m, nearest=True)
     return {"decode": decode, "fixed_talents": jnp.asarray(talents, jnp.float32)}
@@ -266,6 +268,7 @@ def train_run(
     progress: bool = True,
     env: Any = None,
     talents: dict[str, Any] | None = None,
+    pareto_model: str | Path | None = None,
 ) -> dict:
     """Train (or resume) a run in ``run_dir``; returns the ``talents.json`` content.
 
@@ -284,26 +287,33 @@ def train_run(
         talents: ``make_trainer`` keywords (default :func:`talent_space`): ``decode`` to train
             the talents (and to share one program between modes), ``fixed_talents`` for the
             fixed design.
+        pareto_model: with ``talents`` left out, the Pareto model file (``swarmjax pareto``) whose
+            decoder and fixed design the run uses (default: the shipped model); recorded, so a
+            resume must name the same file.
     """
     run = Path(run_dir)
     chunk = default_chunk(config.num_updates) if chunk is None else chunk
     if config.num_updates % chunk:
         raise SwarmjaxError(f"the chunk length ({chunk}) must divide the number of updates ({config.num_updates})")
+    if talents is not None and pareto_model is not None:
+        raise SwarmjaxError("train_run takes talents or a pareto_model, not both")
     meta = _run_meta(config, map_path, seeds, devices, seed, chunk)
+    if pareto_model is not None:  # runs on the shipped model record none, as they did before
+        meta["pareto_model"] = str(Path(pareto_model).absolute())
     store_dir = run / "checkpoints"
     if resume:
         recorded = read_meta(run)
         if recorded != meta:
-            changed = sorted(k for k in meta if recorded.get(k) != meta[k])
+            changed = sorted(k for k in {*meta, *recorded} if recorded.get(k) != meta.get(k))
             raise SwarmjaxError(
                 f"{str(run)!r} was started with other settings ({', '.join(changed)}); resume with the same ones"
             )
     elif store_dir.exists() and any(store_dir.iterdir()):
         raise SwarmjaxError(f"{str(run)!r} already holds a run; pass --resume to continue it or choose another --out")
+    talents = talent_space(config, pareto_model) if talents is None else talents  # a bad model fails before any write
     write_json(run / "config.json", meta)
 
     env = training_env(config, map_path) if env is None else env
-    talents = talent_space(config) if talents is None else talents
     compiled = compiled_for(config, env, seeds, devices, chunk, talents.get("decode"))
     start = {"codesign": config.codesign, "design": talents.get("fixed_talents")}
     store = CheckpointStore(store_dir)
