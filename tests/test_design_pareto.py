@@ -41,6 +41,10 @@ def test_shipped_model_was_made_by_the_paper_protocol(model):
     assert 0.85 <= d["quantile_coverage"] <= 0.95
     lo, hi = pareto.talent_bounds(model)
     assert np.all(np.asarray(lo) < np.asarray(hi)) and float(lo[0]) >= 0 and float(hi[0]) <= 1
+    # The fixed baseline is a decodable 5 km point, not the nearest edge of the decoder (a stale
+    # shipped file once put it at a 5.5 km corner, with the search speed at its maximum).
+    talents, y = pareto.point_with_range(model, 5000.0)
+    assert abs(float(talents[2]) - 5000.0) <= 25.0 and np.all((y > 0) & (y <= 1)) and float(y[0]) < 1
 
 
 def test_small_protocol_gives_a_feasible_non_dominated_front():
