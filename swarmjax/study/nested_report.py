@@ -9,13 +9,20 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import jax.numpy as jnp
 import numpy as np
 
 from swarmjax.io import write_json, write_text
 from swarmjax.study import paper
 from swarmjax.study.report import (
-    duration_text, fmt, interval_errors, interval_percent, pyplot, result_cells, save_figure
+    duration_text,
+    fmt,
+    interval_errors,
+    interval_percent,
+    pyplot,
+    result_cells,
+    save_figure,
+    save_talent_plane,
+    talent_plane,
 )
 
 if TYPE_CHECKING:
@@ -192,15 +199,9 @@ def plot_fitness(path: Path, history: list[dict]) -> str:
 def plot_designs(path: Path, history: list[dict], best: dict) -> str:
     """Talents of every evaluated design in the search-cruise plane, coloured by training-bank
     success, over the talent Pareto's Q05-Q95 cruise band; infeasible designs as crosses."""
-    from swarmjax.design.pareto import cruise_band, default_pareto, talent_bounds
+    from swarmjax.design.pareto import default_pareto
 
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 5))
-    model = default_pareto()
-    lo, hi = (np.asarray(a) for a in talent_bounds(model))
-    s = np.linspace(lo[0], hi[0], 200)
-    q05, q95 = (np.asarray(a) for a in cruise_band(model, jnp.asarray(s, jnp.float32)))
-    ax.fill_between(s, q05, q95, color="tab:blue", alpha=0.12, label="talent Pareto: Q05-Q95 cruise band")
+    fig, ax = talent_plane(default_pareto(), "talent Pareto: Q05-Q95 cruise band")
     t = np.asarray([x for h in history for x in h["talents"]])
     ok = np.asarray([x for h in history for x in h["feasible"]])
     success = np.asarray([np.nan if v is None else v for h in history for v in h["success_rate"]], float)
@@ -210,13 +211,7 @@ def plot_designs(path: Path, history: list[dict], best: dict) -> str:
     bt = best["talents"]
     ax.scatter([bt["search_speed"]], [bt["cruise_speed_mps"]], marker="*", s=320, color="tab:red", edgecolors="k",
                zorder=5, label=f"best: {bt['range_m'] / 1000:.1f} km")  # fmt: skip
-    fig.colorbar(sc, ax=ax, label="training-bank success rate")
-    ax.set_xlabel("search speed [0-1]")
-    ax.set_ylabel("cruise speed [m/s]")
-    ax.legend(fontsize=8)
-    ax.set_title("Designs the nested search trained")
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return save_talent_plane(fig, ax, sc, "training-bank success rate", "Designs the nested search trained", path)
 
 
 def plot_throughput(path: Path, rows: list[dict]) -> str:

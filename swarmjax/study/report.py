@@ -42,32 +42,42 @@ def save_figure(fig, path: Path) -> str:
     return path.name
 
 
-def plot_pareto_designs(path: Path, model, front: np.ndarray, designs: dict[str, np.ndarray]) -> str:
-    """The talent front in the search-cruise plane, coloured by range, with the Q05/Q95 bounds of
-    cruise speed and the studied designs marked (paper Fig. 7)."""
+def talent_plane(model, band_label: str):
+    """``(fig, ax)``: the search-cruise plane with a Pareto model's Q05-Q95 cruise band drawn."""
     import jax.numpy as jnp
 
     from swarmjax.design.pareto import cruise_band, talent_bounds
 
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 5))
-    sc = ax.scatter(front[:, 0], front[:, 1], c=front[:, 2] / 1000, cmap="viridis", s=14, label="Pareto points")
+    fig, ax = pyplot().subplots(figsize=(7, 5))
     lo, hi = (np.asarray(a) for a in talent_bounds(model))
     s = np.linspace(lo[0], hi[0], 200)
     q05, q95 = (np.asarray(a) for a in cruise_band(model, jnp.asarray(s, jnp.float32)))
-    ax.fill_between(s, q05, q95, color="tab:blue", alpha=0.12, label="Q05-Q95 of cruise speed")
+    ax.fill_between(s, q05, q95, color="tab:blue", alpha=0.12, label=band_label)
     ax.plot(s, q05, color="tab:blue", lw=1)
     ax.plot(s, q95, color="tab:blue", lw=1)
-    for name, t in designs.items():
-        ax.scatter([t[0]], [t[1]], marker="*", s=320, c=POLICY_COLORS.get(name, "k"), edgecolors="k", zorder=5,
-                   label=f"{name}: {t[2] / 1000:.2f} km")
-    fig.colorbar(sc, ax=ax, label="flight range [km]")
+    return fig, ax
+
+
+def save_talent_plane(fig, ax, colored, color_label: str, title: str, path: Path) -> str:
+    """Axis labels, legend, a colour bar for the ``colored`` scatter, and the file."""
+    fig.colorbar(colored, ax=ax, label=color_label)
     ax.set_xlabel("search speed [0-1]")
     ax.set_ylabel("cruise speed [m/s]")
     ax.legend(fontsize=8)
-    ax.set_title("Talent Pareto front and the two designs")
+    ax.set_title(title)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def plot_pareto_designs(path: Path, model, front: np.ndarray, designs: dict[str, np.ndarray]) -> str:
+    """The talent front in the search-cruise plane, coloured by range, with the Q05/Q95 bounds of
+    cruise speed and the studied designs marked (paper Fig. 7)."""
+    fig, ax = talent_plane(model, "Q05-Q95 of cruise speed")
+    sc = ax.scatter(front[:, 0], front[:, 1], c=front[:, 2] / 1000, cmap="viridis", s=14, label="Pareto points")
+    for name, t in designs.items():
+        ax.scatter([t[0]], [t[1]], marker="*", s=320, c=POLICY_COLORS.get(name, "k"), edgecolors="k", zorder=5,
+                   label=f"{name}: {t[2] / 1000:.2f} km")
+    return save_talent_plane(fig, ax, sc, "flight range [km]", "Talent Pareto front and the two designs", path)
 
 
 def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
