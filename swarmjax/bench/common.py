@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+import statistics
 import time
 from typing import Any, Callable
 
@@ -48,3 +49,24 @@ def timed(fn: Callable[[], Any], repeat: int = 3) -> tuple[float, Any]:
         out = block(fn())
         best = min(best, time.perf_counter() - t0)
     return best, out
+
+
+def interleave(timers: dict[str, Callable[[], float]], rounds: int) -> dict[str, list[float]]:
+    """Call every timer once per round, in turn, and collect what each returns (a rate).
+
+    A machine whose speed drifts during a benchmark then slows every contender of a round alike,
+    so a ratio taken within a round (:func:`paired_ratios`) compares like with like.
+    """
+    rates: dict[str, list[float]] = {name: [] for name in timers}
+    for _ in range(rounds):
+        for name, timer in timers.items():
+            rates[name].append(timer())
+    return rates
+
+
+def paired_ratios(numerator: list[float], denominator: list[float]) -> dict[str, Any]:
+    """Round-by-round ratios of two :func:`interleave` series: their median, range and values."""
+    if len(numerator) != len(denominator) or not numerator:
+        raise ValueError("paired_ratios needs two series of the same, non-zero length")
+    ratios = [n / d for n, d in zip(numerator, denominator)]
+    return {"median": statistics.median(ratios), "min": min(ratios), "max": max(ratios), "per_round": ratios}

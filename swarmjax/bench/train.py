@@ -6,16 +6,21 @@ share is the time of the same rollout with random actions and no network, over t
 whole update. Stable-Baselines3 PPO (the paper's library) trains on the Gymnasium adapter, one
 environment in a Python loop, twice: with the paper's GCAPCN encoders at the preset's sizes and
 swarmjax's epochs and minibatch size (the like-for-like ratio), and with SB3's default MLP.
+
+Every contender is timed once per round, in turn, for ``--rounds`` rounds: this machine's speed
+drifts by up to 2x over minutes, so a ratio is taken within a round and the median over rounds
+reported, with its range. A rate is the median over the rounds.
 """
 
 from __future__ import annotations
 
+import statistics
 import time
-from typing import Any
+from typing import Any, Callable
 
 import jax
 
-from swarmjax.bench.common import block, device_info
+from swarmjax.bench.common import block, device_info, interleave, paired_ratios
 from swarmjax.devices import use_devices
 from swarmjax.errors import SwarmjaxError
 
@@ -25,24 +30,37 @@ def add_arguments(parser) -> None:
     parser.add_argument("--updates", type=int, default=3, help="PPO updates timed per mode")
     parser.add_argument("--sb3-steps", type=int, default=2048, help="SB3 PPO timesteps timed (one rollout + update)")
     parser.add_argument(
+        "--rounds", type=int, default=3,
+        help="timed rounds; each times every contender once, in turn, and ratios are taken within a round",
+    )
+    parser.add_argument(
         "--devices", type=int, default=1,
         help="also time training with the env batch split over this many devices (CPU: one per core)",
     )
 
 
-def _swarmjax_rate(config, env, talents, updates: int, devices: int = 1) -> tuple[float, Any]:
-    from swarmjax.train.run import Compiled
+class _TrainingTimer:
+    """One timed call = one compiled chunk of ``updates`` PPO updates; returns env steps/s.
 
-    compiled = Compiled(config, env, seeds=1, devices=devices, chunk=updates, decode=talents["decode"])
-    state = block(compiled.start(0, codesign=config.codesign, design=talents["fixed_talents"]))
-    state, _ = block(compiled.chunk(state))  # compiles, and gets the environments going
-    t0 = time.perf_counter()
-    state, _ = block(compiled.chunk(state))
-    seconds = time.perf_counter() - t0
-    return updates * config.batch_size / seconds, state
+    Built compiled and warmed up (the first chunk compiles and gets the environments going), and
+    each call continues from where the last one ended, as training does.
+    """
+
+    def __init__(self, config, env, talents, updates: int, devices: int = 1):
+        from swarmjax.train.run import Compiled
+
+        self.compiled = Compiled(config, env, seeds=1, devices=devices, chunk=updates, decode=talents["decode"])
+        self.steps = updates * config.batch_size
+        self.state = block(self.compiled.start(0, codesign=config.codesign, design=talents["fixed_talents"]))
+        self.state, _ = block(self.compiled.chunk(self.state))
+
+    def __call__(self) -> float:
+        t0 = time.perf_counter()
+        self.state, _ = block(self.compiled.chunk(self.state))
+        return self.steps / (time.perf_counter() - t0)
 
 
-def _env_rate(env, config, state) -> float:
+def _env_timer(env, config, state) -> Callable[[], float]:
     """Steps/s of the rollout alone: the same batch and length, random valid actions."""
     from swarmjax.env import random_policy
     from swarmjax.env.types import EnvParams
@@ -60,14 +78,20 @@ def _env_rate(env, config, state) -> float:
 
         return jax.lax.scan(step, (env_state, obs), jax.random.split(key, config.num_steps))
 
-    carry, _ = block(rollout(runner.env_state, runner.obs, jax.random.PRNGKey(0)))
-    t0 = time.perf_counter()
-    block(rollout(*carry, jax.random.PRNGKey(1)))
-    return config.batch_size / (time.perf_counter() - t0)
+    carry = {"round": 0, "state": block(rollout(runner.env_state, runner.obs, jax.random.PRNGKey(0)))[0]}
+
+    def once() -> float:
+        carry["round"] += 1
+        key = jax.random.fold_in(jax.random.PRNGKey(0), carry["round"])
+        t0 = time.perf_counter()
+        carry["state"], _ = block(rollout(*carry["state"], key))
+        return config.batch_size / (time.perf_counter() - t0)
+
+    return once
 
 
-def _sb3_rate(config, steps: int, network: str) -> tuple[float | None, str]:
-    """SB3 PPO steps/s on the Gymnasium adapter.
+def _sb3_timer(config, steps: int, network: str) -> tuple[Callable[[], float] | None, str]:
+    """A timer of SB3 PPO steps/s on the Gymnasium adapter (one call: ``steps`` timesteps), and its note.
 
     ``network="gcapcn"``: the paper's GCAPCN encoders (:mod:`swarmjax.bench.sb3_gcapcn`) at the
     preset's sizes, with swarmjax's epochs and minibatch size, so that only the implementation
@@ -104,58 +128,77 @@ def _sb3_rate(config, steps: int, network: str) -> tuple[float | None, str]:
         note = "SB3 PPO, default MultiInputPolicy (64-64 MLP), 10 epochs, one env (the Gymnasium adapter)"
     model = PPO("MultiInputPolicy", SwarmGymEnv(), n_steps=n_steps, verbose=0, device="cpu", **kwargs)
     model.learn(total_timesteps=64)  # builds everything once
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=steps, reset_num_timesteps=True)
-    return steps / (time.perf_counter() - t0), note
+
+    def once() -> float:
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=steps, reset_num_timesteps=True)
+        return steps / (time.perf_counter() - t0)
+
+    return once, note
 
 
 def run(args) -> dict:
     from swarmjax.train.config import preset
     from swarmjax.train.run import build_env, talent_space
 
-    if args.devices < 1 or args.updates < 1 or args.sb3_steps < 1:
-        raise SwarmjaxError("--devices, --updates and --sb3-steps must be at least 1")
+    if args.devices < 1 or args.updates < 1 or args.sb3_steps < 1 or args.rounds < 1:
+        raise SwarmjaxError("--devices, --updates, --sb3-steps and --rounds must be at least 1")
     use_devices(args.devices)  # before anything starts JAX
     env = build_env(None)
-    result: dict[str, Any] = {"preset": args.preset}
-    for mode in ("codesign", "fixed"):
-        config = preset(args.preset, mode=mode)
-        config = config.replace(total_steps=config.batch_size * args.updates)
-        rate, state = _swarmjax_rate(config, env, talent_space(config), args.updates)
-        result[f"{mode}_steps_per_s"] = rate
-        if mode == "codesign":
-            env_rate = _env_rate(env, config, state)
-            result["env_only_steps_per_s"] = env_rate
-            result["env_fraction"] = rate / env_rate
-            result["network_fraction"] = 1.0 - rate / env_rate
-            result["batch"] = {"num_envs": config.num_envs, "num_steps": config.num_steps}
-    result["swarmjax_steps_per_s"] = result["codesign_steps_per_s"]
+    timers: dict[str, Callable[[], float]] = {}
+    configs = {mode: preset(args.preset, mode=mode) for mode in ("codesign", "fixed")}
+    configs = {mode: c.replace(total_steps=c.batch_size * args.updates) for mode, c in configs.items()}
+    for mode, config in configs.items():
+        timers[mode] = _TrainingTimer(config, env, talent_space(config), args.updates)
+    timers["env_only"] = _env_timer(env, configs["codesign"], timers["codesign"].state)
+    multi = f"codesign_{args.devices}_devices"
     if args.devices > 1:
-        config = preset(args.preset)
-        config = config.replace(total_steps=config.batch_size * args.updates)
-        rate, _ = _swarmjax_rate(config, env, talent_space(config), args.updates, args.devices)
-        result[f"codesign_{args.devices}_devices_steps_per_s"] = rate
-        result["swarmjax_steps_per_s"] = max(rate, result["codesign_steps_per_s"])
+        config = configs["codesign"]
+        timers[multi] = _TrainingTimer(config, env, talent_space(config), args.updates, args.devices)
+    notes = {}
+    for name, network in (("sb3", "gcapcn"), ("sb3_mlp", "mlp")):
+        timer, notes[name] = _sb3_timer(preset(args.preset), args.sb3_steps, network)
+        if timer is not None:
+            timers[name] = timer
+    rates = interleave(timers, args.rounds)
+    # Per round, swarmjax's rate is its best way of training (one device or several).
+    best = [max(pair) for pair in zip(rates["codesign"], rates.get(multi, rates["codesign"]))]
+    config = configs["codesign"]
+    result: dict[str, Any] = {
+        "preset": args.preset,
+        "rounds": args.rounds,
+        "batch": {"num_envs": config.num_envs, "num_steps": config.num_steps},
+        **{f"{name}_steps_per_s": statistics.median(values) for name, values in rates.items()},
+        "swarmjax_steps_per_s": statistics.median(best),
+        "per_round_steps_per_s": rates,
+    }
+    env_share = paired_ratios(rates["codesign"], rates["env_only"])
+    result["env_fraction"] = env_share["median"]
+    result["network_fraction"] = 1.0 - env_share["median"]
     result["paper_3M_steps_s"] = 3_000_000 / result["swarmjax_steps_per_s"]
-    config = preset(args.preset)
-    sb3, note = _sb3_rate(config, args.sb3_steps, "gcapcn")
-    result["sb3_steps_per_s"], result["sb3_note"] = sb3, note
-    result["speedup"] = None if sb3 is None else result["swarmjax_steps_per_s"] / sb3
-    sb3_mlp, note = _sb3_rate(config, args.sb3_steps, "mlp")
-    result["sb3_mlp_steps_per_s"], result["sb3_mlp_note"] = sb3_mlp, note
-    result["speedup_vs_mlp"] = None if sb3_mlp is None else result["swarmjax_steps_per_s"] / sb3_mlp
+    for name, key in (("sb3", "speedup"), ("sb3_mlp", "speedup_vs_mlp")):
+        result[f"{name}_note"] = notes[name]
+        ratios = paired_ratios(best, rates[name]) if name in rates else None
+        result[key] = None if ratios is None else ratios["median"]
+        result[f"{key}_range"] = None if ratios is None else [ratios["min"], ratios["max"]]
+        result.setdefault(f"{name}_steps_per_s", None)
     result["device"] = device_info()
     if not args.json:
-        rates = [k for k in result if k.endswith("steps_per_s") and k != "swarmjax_steps_per_s"]
-        for key in rates:
-            value = result[key]
-            print(f"{key:>32}: {'n/a' if value is None else f'{value:,.0f}'}")
-        print(f"{'env share of time':>32}: {result['env_fraction']:.0%}")
-        print(f"{'paper 3M steps':>32}: {result['paper_3M_steps_s'] / 60:.1f} min (paper: 160 h)")
-        labels = (
-            ("speedup", "sb3_note", "vs SB3 (same network)"), ("speedup_vs_mlp", "sb3_mlp_note", "vs SB3 (its MLP)")
-        )
-        for key, note_key, label in labels:
-            value = result[key]
-            print(f"{label:>32}: {'n/a (' + result[note_key] + ')' if value is None else f'{value:.0f}x'}")
+        _print(result)
     return result
+
+
+def _print(result: dict) -> None:
+    for name, values in result["per_round_steps_per_s"].items():
+        rounds = " / ".join(f"{v:,.0f}" for v in values)
+        print(f"{name + '_steps_per_s':>32}: {result[name + '_steps_per_s']:,.0f}  (rounds: {rounds})")
+    for name in ("sb3", "sb3_mlp"):
+        if result[f"{name}_steps_per_s"] is None:
+            print(f"{name + '_steps_per_s':>32}: n/a")
+    print(f"{'env share of time':>32}: {result['env_fraction']:.0%}")
+    print(f"{'paper 3M steps':>32}: {result['paper_3M_steps_s'] / 60:.1f} min (paper: 160 h)")
+    labels = (("speedup", "sb3_note", "vs SB3 (same network)"), ("speedup_vs_mlp", "sb3_mlp_note", "vs SB3 (its MLP)"))
+    for key, note_key, label in labels:
+        value, span = result[key], result[f"{key}_range"]
+        text = f"n/a ({result[note_key]})" if value is None else f"{value:.0f}x (rounds {span[0]:.0f}-{span[1]:.0f}x)"
+        print(f"{label:>32}: {text}")
