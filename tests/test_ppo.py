@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from flax import struct
 
-from swarmjax.env.types import FIRST, LAST, MID, Observation, TimeStep
+from swarmjax.env.types import FIRST, LAST, MID, EnvParams, Observation, TimeStep
 from swarmjax.train.checkpoint import CheckpointStore
 from swarmjax.train.config import TrainConfig
 from swarmjax.train.ppo import gae, make_train, make_trainer
@@ -290,3 +290,46 @@ def test_two_device_training_with_the_real_simulator(tmp_path):
     tested = json.loads(proc.stdout)
     assert 0.0 <= tested["success_rate"] <= 1.0
     assert tested["talents"][0]["range_m"] == pytest.approx(out["range_m"], rel=1e-5)
+
+
+# --------------------------------------------------------------------------- kickstarting (a teacher loss)
+
+
+def test_kickstart_weight_falls_linearly_to_zero_and_stays_there():
+    from swarmjax.train.ppo import kickstart_weight
+
+    config = TINY.replace(kickstart_coef=2.0, kickstart_fraction=0.5)  # 8 updates: gone after 4
+    weights = [float(kickstart_weight(config, jnp.int32(u))) for u in range(config.num_updates)]
+    np.testing.assert_allclose(weights, [2.0, 1.5, 1.0, 0.5, 0.0, 0.0, 0.0, 0.0], atol=1e-6)
+    assert float(kickstart_weight(TINY, jnp.int32(0))) == 0.0  # off by default
+
+
+def test_teacher_cross_entropy_is_the_greedy_orders_mean_negative_log_probability():
+    from swarmjax.env.baselines import greedy_policy
+    from swarmjax.policy import MASKED_LOGIT
+    from swarmjax.train.ppo import teacher_cross_entropy
+
+    env = ToyEnv()
+    params = EnvParams(talents=jnp.zeros(3))
+    obs = jax.vmap(lambda k: env.reset(k, params)[1].observation)(jax.random.split(jax.random.PRNGKey(0), 6))
+    logits = jax.random.normal(jax.random.PRNGKey(1), (6, env.num_actions))
+    logits = jnp.where(obs.action_mask, logits, MASKED_LOGIT)
+    orders = [int(greedy_policy(None, jax.tree.map(lambda x: x[i], obs))) for i in range(6)]
+    logp = np.asarray(jax.nn.log_softmax(logits))
+    want = -np.mean([logp[i, a] for i, a in enumerate(orders)])
+    np.testing.assert_allclose(teacher_cross_entropy(logits, obs), want, rtol=1e-5)
+    # An order the policy may not give (here: ruled out for the first two observations) is skipped.
+    ruled_out = logits.at[jnp.arange(2), jnp.array(orders[:2])].set(MASKED_LOGIT)
+    want = -np.mean([jax.nn.log_softmax(ruled_out[i])[a] for i, a in enumerate(orders) if i >= 2])
+    np.testing.assert_allclose(teacher_cross_entropy(ruled_out, obs), want, rtol=1e-5)
+
+
+def test_kickstarting_pulls_the_policy_to_the_greedy_order():
+    config = TINY.replace(kickstart_coef=5.0, kickstart_fraction=1.0, total_steps=TINY.batch_size * 4)
+    train = jax.jit(make_train(config, ToyEnv(), decode=stand_in_decode))
+    _, metrics = train(jax.random.PRNGKey(0))
+    ce = np.asarray(metrics["teacher_ce"])
+    assert ce.shape == (4,) and np.all(np.isfinite(ce))
+    assert ce[-1] < 0.5 * ce[0]  # the toy's greedy order is its goal, which the teacher shows at once
+    plain = jax.jit(make_train(TINY.replace(total_steps=TINY.batch_size * 4), ToyEnv(), decode=stand_in_decode))
+    assert "teacher_ce" not in plain(jax.random.PRNGKey(0))[1]  # the paper's loss, unchanged

@@ -59,6 +59,11 @@ class TrainConfig:
             :class:`~swarmjax.scenario.generator.BankGenerator`.
         greedy_prior: initial weight of the policy's learned logit bonus for the greedy
             commander's order (0: off, the paper's network; see ``docs/training.md``).
+        kickstart_coef: initial weight of a cross-entropy loss towards the greedy commander's
+            order ("kickstarting", Schmitt et al. 2018): the heuristic teaches the network early
+            and is gone by ``kickstart_fraction`` of the run, so the trained policy is the
+            network alone (0: off, the paper's loss).
+        kickstart_fraction: share of the updates over which that weight falls linearly to 0.
         train_scenarios: training bank size: the paper's 30, or more scenarios drawn from the same
             distribution (:func:`~swarmjax.scenario.banks.scenario_bank`).
     """
@@ -94,6 +99,8 @@ class TrainConfig:
     fresh_victims: bool = True
     train_scenarios: int = 30
     greedy_prior: float = 0.0
+    kickstart_coef: float = 0.0
+    kickstart_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -110,9 +117,11 @@ class TrainConfig:
             raise SwarmjaxError(
                 f"TrainConfig.train_scenarios must be 1..{MAX_TRAIN_SCENARIOS}, got {self.train_scenarios}"
             )
-        for name in ("greedy_prior", "pointer_init_scale"):
+        for name in ("greedy_prior", "pointer_init_scale", "kickstart_coef"):
             if getattr(self, name) < 0:
                 raise SwarmjaxError(f"TrainConfig.{name} must be non-negative, got {getattr(self, name)}")
+        if not 0 < self.kickstart_fraction <= 1:
+            raise SwarmjaxError(f"TrainConfig.kickstart_fraction must be in (0, 1], got {self.kickstart_fraction}")
         if self.hops < 0:
             raise SwarmjaxError(f"TrainConfig.hops must be non-negative, got {self.hops}")
         if self.total_steps < self.batch_size:

@@ -35,7 +35,15 @@ import optax
 from flax import struct
 
 from swarmjax.env.types import EnvParams, Observation
-from swarmjax.policy import ActorCritic, categorical_log_prob, decode_sample, hybrid_entropy, hybrid_log_prob
+from swarmjax.policy import (
+    MASKED_LOGIT,
+    ActorCritic,
+    categorical_log_prob,
+    decode_sample,
+    hybrid_entropy,
+    hybrid_log_prob,
+)
+from swarmjax.policy.actor_critic import greedy_orders
 from swarmjax.policy.talent import TALENT_DIM, Decoder, TalentDistribution
 from swarmjax.train.config import TrainConfig
 
@@ -202,6 +210,23 @@ def make_network(config: TrainConfig) -> ActorCritic:
     )
 
 
+def kickstart_weight(config: TrainConfig, update: jnp.ndarray) -> jnp.ndarray:
+    """``f32[]`` weight of the loss towards the greedy commander at update ``update`` (0-based):
+    ``config.kickstart_coef`` at the start, falling linearly to 0 after ``kickstart_fraction`` of
+    the updates and staying there."""
+    span = max(config.kickstart_fraction * config.num_updates, 1.0)
+    return config.kickstart_coef * jnp.clip(1.0 - update / span, 0.0, 1.0)
+
+
+def teacher_cross_entropy(logits: jnp.ndarray, obs: Observation) -> jnp.ndarray:
+    """``f32[]`` mean ``-log pi(greedy order)`` over the observations whose greedy order the
+    policy may give (a restricted action set, ``path_classes=1``, can rule it out)."""
+    order = greedy_orders(obs)
+    allowed = (jnp.take_along_axis(logits, order[..., None], -1)[..., 0] > MASKED_LOGIT / 2).astype(jnp.float32)
+    nll = -categorical_log_prob(logits, order) * allowed
+    return nll.sum() / jnp.maximum(allowed.sum(), 1.0)
+
+
 def make_optimizer(config: TrainConfig) -> optax.GradientTransformation:
     """Adam with global-norm clipping; the talent head gets its own learning rate.
 
@@ -328,7 +353,7 @@ def make_trainer(
 
         return jax.lax.scan(step, state.runner, jax.random.split(key, config.num_steps))
 
-    def loss_fn(params: Any, batch: Batch) -> tuple[jnp.ndarray, dict]:
+    def loss_fn(params: Any, batch: Batch, teacher_weight: jnp.ndarray) -> tuple[jnp.ndarray, dict]:
         tr = batch.transition
         logits, value, dist = network.apply(params, tr.obs, tr.undecided)
         logp = hybrid_log_prob(logits, tr.action, dist, tr.talent_y, tr.undecided)
@@ -340,7 +365,12 @@ def make_trainer(
         value_loss = 0.5 * jnp.maximum((value - batch.target) ** 2, (value_clipped - batch.target) ** 2).mean()
         entropy = hybrid_entropy(logits, dist, tr.undecided).mean()
         loss = policy_loss + config.vf_coef * value_loss - config.ent_coef * entropy
+        teacher = {}
+        if config.kickstart_coef:
+            teacher["teacher_ce"] = teacher_cross_entropy(logits, tr.obs)
+            loss = loss + teacher_weight * teacher["teacher_ce"]
         stats = {
+            **teacher,
             "policy_loss": policy_loss,
             "value_loss": value_loss,
             "entropy": entropy,
@@ -349,18 +379,22 @@ def make_trainer(
         }
         return loss, stats
 
-    def sgd_step(carry: tuple[Any, Any], batch: Batch) -> tuple[tuple[Any, Any], dict]:
+    def sgd_step(
+        carry: tuple[Any, Any], batch: Batch, teacher_weight: jnp.ndarray
+    ) -> tuple[tuple[Any, Any], dict]:
         params, opt_state = carry
-        grads, stats = jax.grad(loss_fn, has_aux=True)(params, batch)
+        grads, stats = jax.grad(loss_fn, has_aux=True)(params, batch, teacher_weight)
         if axis_name is not None:
             grads = jax.lax.pmean(grads, axis_name)
         updates, opt_state = optimizer.update(grads, opt_state, params)
         return (optax.apply_updates(params, updates), opt_state), stats
 
-    def epoch(carry: tuple[Any, Any], key: jax.Array, batch: Batch) -> tuple[tuple[Any, Any], dict]:
+    def epoch(
+        carry: tuple[Any, Any], key: jax.Array, batch: Batch, teacher_weight: jnp.ndarray
+    ) -> tuple[tuple[Any, Any], dict]:
         order = jax.random.permutation(key, n_env * config.num_steps)
         minibatches = jax.tree.map(lambda x: x[order].reshape(config.num_minibatches, -1, *x.shape[1:]), batch)
-        return jax.lax.scan(sgd_step, carry, minibatches)
+        return jax.lax.scan(functools.partial(sgd_step, teacher_weight=teacher_weight), carry, minibatches)
 
     def update(state: TrainState) -> tuple[TrainState, dict]:
         key, k_roll, k_epochs = jax.random.split(state.key, 3)
@@ -373,7 +407,9 @@ def make_trainer(
         flat = jax.tree.map(lambda x: x.reshape(-1, *x.shape[2:]), Batch(traj, advantage, target))
         epoch_keys = jax.random.split(k_epochs, config.update_epochs)
         (params, opt_state), stats = jax.lax.scan(
-            functools.partial(epoch, batch=flat), (state.params, state.opt_state), epoch_keys
+            functools.partial(epoch, batch=flat, teacher_weight=kickstart_weight(config, state.update)),
+            (state.params, state.opt_state),
+            epoch_keys,
         )
         metrics = {name: value.mean() for name, value in stats.items()}
         if axis_name is not None:

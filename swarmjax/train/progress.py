@@ -27,6 +27,9 @@ SCALARS = (
     "policy_loss", "value_loss", "entropy", "approx_kl", "clip_frac",
 )  # fmt: skip
 
+#: Scalars only some runs have (the loss towards the greedy commander, when kickstarting).
+OPTIONAL_SCALARS = ("teacher_ce",)
+
 
 def metric_rows(metrics: dict[str, np.ndarray], first_update: int, steps_per_update: int) -> list[dict[str, Any]]:
     """Flatten a chunk of metrics to rows.
@@ -48,7 +51,7 @@ def metric_rows(metrics: dict[str, np.ndarray], first_update: int, steps_per_upd
         for s in range(n_seeds):
             update = first_update + u + 1
             row: dict[str, Any] = {"update": update, "seed": s, "env_steps": update * steps_per_update}
-            row.update({k: float(m[k][s, u]) for k in SCALARS})
+            row.update({k: float(m[k][s, u]) for k in (*SCALARS, *OPTIONAL_SCALARS) if k in m})
             for i, name in enumerate(TALENT_NAMES):
                 row[name] = float(m["talents"][s, u, i])
                 row[f"episode_{name}"] = float(m["episode_talents"][s, u, i])
