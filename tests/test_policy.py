@@ -238,7 +238,7 @@ def test_shortest_routes_ablation_masks_detours_unless_nothing_else_is_left():
 
 
 ABLATIONS = [{"encoder": "mlp"}, {"path_classes": 1}, {"derived_features": False}]
-OPTIONS = [{"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}]
+OPTIONS = [{"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}, {"shared_encoders": False}]
 
 
 @pytest.mark.parametrize("kwargs", ABLATIONS + OPTIONS)
@@ -269,6 +269,26 @@ def test_greedy_prior_adds_its_learned_weight_to_the_greedy_order_alone():
     np.testing.assert_allclose(np.where(mask, np.asarray(shifted) - np.asarray(logits), 0.0), bonus * mask, atol=1e-5)
     assert np.all(np.asarray(shifted)[~mask] == MASKED_LOGIT)
     np.testing.assert_array_equal(shifted_value, value)
+
+
+def test_a_critic_with_encoders_of_its_own_leaves_the_actor_as_it_is():
+    obs = random_obs(jax.random.PRNGKey(7))
+    undecided = jnp.zeros(E, bool)
+    shared = ActorCritic(width=8, moments=1, hops=1, heads=2)
+    own = shared.clone(shared_encoders=False)
+    params = own.init(jax.random.PRNGKey(0), obs, undecided)
+    critic_only = {name for name in params["params"] if name.startswith("critic_")}
+    names = ("uav_encoder", "ugv_encoder", "bld_encoder", "adv_encoder", "acting_embed", "talent_embed")
+    assert critic_only == {f"critic_{name}" for name in names}
+    actor_params = {"params": {k: v for k, v in params["params"].items() if k not in critic_only}}
+    logits, value, _ = own.apply(params, obs, undecided)
+    shared_logits, shared_value, _ = shared.apply(actor_params, obs, undecided)
+    np.testing.assert_array_equal(logits, shared_logits)
+    assert not np.allclose(value, shared_value)
+    grads = jax.grad(lambda p: own.apply(p, obs, undecided)[1].sum())(params)["params"]
+    for name in names:
+        assert all(float(jnp.abs(g).max()) == 0.0 for g in jax.tree.leaves(grads[name]))
+    assert any(float(jnp.abs(g).max()) > 0.0 for g in jax.tree.leaves(grads["critic_bld_encoder"]))
 
 
 def test_small_pointer_init_starts_the_policy_near_uniform():

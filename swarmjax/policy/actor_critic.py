@@ -13,7 +13,9 @@ Choices beyond the paper (see ``docs/training.md``):
 
 * The mission vector (remaining time and platoons, paper Table I) has no slot in the paper's
   context; it joins the acting-platoon features, so the context stays ``6h``.
-* Actor and critic share the encoders (one forward pass per step instead of two).
+* Actor and critic share the encoders (one forward pass per step instead of two); with
+  ``shared_encoders=False`` the critic has encoders and embeddings of its own (measured in
+  ``docs/training.md``).
 * The critic sees the talents at every step except an episode's first in co-design, where the
   talents are part of the action being chosen: there it sees a learned "talents undecided"
   embedding instead. A baseline that already knows the sampled talents would absorb their effect on
@@ -98,6 +100,7 @@ class ActorCritic(nn.Module):
             building nodes (``False``: the paper's five features only).
         greedy_prior: initial weight of a learned logit bonus for the greedy commander's order
             (a residual policy on the heuristic; 0: no bonus and no weight, the paper's network).
+        shared_encoders: the critic reads the actor's graph embeddings (``False``: its own).
     """
 
     width: int = 128
@@ -113,6 +116,7 @@ class ActorCritic(nn.Module):
     path_classes: int = NUM_PATH_CLASSES
     derived_features: bool = True
     greedy_prior: float = 0.0
+    shared_encoders: bool = True
 
     def setup(self) -> None:
         if self.encoder not in ENCODERS:
@@ -131,6 +135,13 @@ class ActorCritic(nn.Module):
         self.adv_encoder = encoder("adv_encoder")
         self.acting_embed = nn.Dense(self.width)
         self.talent_embed = nn.Dense(self.width)
+        if not self.shared_encoders:
+            self.critic_uav_encoder = encoder("critic_uav_encoder")
+            self.critic_ugv_encoder = encoder("critic_ugv_encoder")
+            self.critic_bld_encoder = encoder("critic_bld_encoder")
+            self.critic_adv_encoder = encoder("critic_adv_encoder")
+            self.critic_acting_embed = nn.Dense(self.width)
+            self.critic_talent_embed = nn.Dense(self.width)
         # One set of decoder weights per path class, evaluated as one batched op.
         self.decoders = nn.vmap(
             AttentionDecoder,
@@ -147,6 +158,26 @@ class ActorCritic(nn.Module):
         if self.greedy_prior:
             self.greedy_weight = self.param("greedy_weight", nn.initializers.constant(self.greedy_prior), ())
 
+    def _embed(
+        self, obs: Observation, buildings: jnp.ndarray, encoders: tuple[nn.Module, ...], acting_embed: nn.Module
+    ) -> tuple[list[jnp.ndarray], jnp.ndarray]:
+        """The context's graph parts ``[mean F_BLD, mean F_UAV, mean F_UGV, mean F_ADV, F_ACT]``
+        (each ``f32[..., h]``) and the building embeddings ``F_BLD`` ``f32[..., B, h]``."""
+        uav, ugv, bld, adv = encoders
+        f_uav = uav(obs.uav, obs.uav_adj, obs.uav_mask)
+        f_ugv = ugv(obs.ugv, obs.ugv_adj, obs.ugv_mask)
+        f_bld = bld(buildings, obs.bld_adj, obs.bld_mask)
+        f_adv = adv(obs.adversaries, obs.adv_adj, obs.adv_mask)
+        f_act = acting_embed(jnp.concatenate([obs.acting, obs.mission], -1))
+        graphs = [
+            masked_mean(f_bld, obs.bld_mask),
+            masked_mean(f_uav, obs.uav_mask),
+            masked_mean(f_ugv, obs.ugv_mask),
+            masked_mean(f_adv, obs.adv_mask),
+            f_act,
+        ]
+        return graphs, f_bld
+
     def __call__(self, obs: Observation, undecided: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray, TalentDistribution]:
         """Evaluate the policy.
 
@@ -160,20 +191,10 @@ class ActorCritic(nn.Module):
             :data:`MASKED_LOGIT`, ``f32[...]`` values, and the (state-independent) talent
             distribution.
         """
-        f_uav = self.uav_encoder(obs.uav, obs.uav_adj, obs.uav_mask)
-        f_ugv = self.ugv_encoder(obs.ugv, obs.ugv_adj, obs.ugv_mask)
         buildings = building_features(obs) if self.derived_features else obs.buildings
-        f_bld = self.bld_encoder(buildings, obs.bld_adj, obs.bld_mask)
-        f_adv = self.adv_encoder(obs.adversaries, obs.adv_adj, obs.adv_mask)
-        f_act = self.acting_embed(jnp.concatenate([obs.acting, obs.mission], -1))
+        encoders = (self.uav_encoder, self.ugv_encoder, self.bld_encoder, self.adv_encoder)
+        graphs, f_bld = self._embed(obs, buildings, encoders, self.acting_embed)
         f_tal = self.talent_embed(obs.talents)
-        graphs = [
-            masked_mean(f_bld, obs.bld_mask),
-            masked_mean(f_uav, obs.uav_mask),
-            masked_mean(f_ugv, obs.ugv_mask),
-            masked_mean(f_adv, obs.adv_mask),
-            f_act,
-        ]
         context = jnp.concatenate([*graphs, f_tal], -1)
 
         logits = self.decoders(context, f_bld, obs.bld_mask)  # [..., 3, B]
@@ -185,6 +206,12 @@ class ActorCritic(nn.Module):
             mask = restrict_to_shortest(mask, obs.buildings.shape[-2])
         logits = jnp.where(mask, logits, MASKED_LOGIT)
 
+        if not self.shared_encoders:
+            encoders = (
+                self.critic_uav_encoder, self.critic_ugv_encoder, self.critic_bld_encoder, self.critic_adv_encoder
+            )
+            graphs, _ = self._embed(obs, buildings, encoders, self.critic_acting_embed)
+            f_tal = self.critic_talent_embed(obs.talents)
         f_tal = jnp.where(undecided[..., None], self.undecided_talents, f_tal)
         critic_in = jnp.concatenate([*graphs, f_tal], -1)
         value = self.value_out(jnp.tanh(self.value_hidden(critic_in)))[..., 0]

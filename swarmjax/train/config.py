@@ -64,6 +64,8 @@ class TrainConfig:
             and is gone by ``kickstart_fraction`` of the run, so the trained policy is the
             network alone (0: off, the paper's loss).
         kickstart_fraction: share of the updates over which that weight falls linearly to 0.
+        shared_encoders: actor and critic share the graph encoders (``False``: the critic has its
+            own, twice the network's cost).
         train_scenarios: training bank size: the paper's 30, or more scenarios drawn from the same
             distribution (:func:`~swarmjax.scenario.banks.scenario_bank`).
     """
@@ -101,6 +103,7 @@ class TrainConfig:
     greedy_prior: float = 0.0
     kickstart_coef: float = 0.0
     kickstart_fraction: float = 0.5
+    shared_encoders: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
