@@ -60,34 +60,36 @@ class _TrainingTimer:
         return self.steps / (time.perf_counter() - t0)
 
 
-def _env_timer(env, config, state) -> Callable[[], float]:
-    """Steps/s of the rollout alone: the same batch and length, random valid actions."""
-    from swarmjax.env import random_policy
-    from swarmjax.env.types import EnvParams
+class _RolloutTimer:
+    """One timed call = the same batch and rollout length with random valid actions and no
+    network, continuing from where the last call ended; returns env steps/s."""
 
-    runner = jax.tree.map(lambda x: x[0], state.runner)  # seed 0
-    params = EnvParams(talents=runner.env_state.talents)
+    def __init__(self, env, config, state):
+        from swarmjax.env import random_policy
+        from swarmjax.env.types import EnvParams
 
-    @jax.jit
-    def rollout(env_state, obs, key):
-        def step(carry, k):
-            env_state, obs = carry
-            action = jax.vmap(random_policy)(jax.random.split(k, config.num_envs), obs)
-            env_state, ts = jax.vmap(env.step)(env_state, action, params)
-            return (env_state, ts.observation), ts.reward
+        runner = jax.tree.map(lambda x: x[0], state.runner)  # seed 0
+        params = EnvParams(talents=runner.env_state.talents)
 
-        return jax.lax.scan(step, (env_state, obs), jax.random.split(key, config.num_steps))
+        @jax.jit
+        def rollout(env_state, obs, key):
+            def step(carry, k):
+                env_state, obs = carry
+                action = jax.vmap(random_policy)(jax.random.split(k, config.num_envs), obs)
+                env_state, ts = jax.vmap(env.step)(env_state, action, params)
+                return (env_state, ts.observation), ts.reward
 
-    carry = {"round": 0, "state": block(rollout(runner.env_state, runner.obs, jax.random.PRNGKey(0)))[0]}
+            return jax.lax.scan(step, (env_state, obs), jax.random.split(key, config.num_steps))
 
-    def once() -> float:
-        carry["round"] += 1
-        key = jax.random.fold_in(jax.random.PRNGKey(0), carry["round"])
+        self.rollout, self.steps = rollout, config.batch_size
+        self.key, first = jax.random.split(jax.random.PRNGKey(0))
+        self.carry, _ = block(rollout(runner.env_state, runner.obs, first))  # compiles
+
+    def __call__(self) -> float:
+        self.key, key = jax.random.split(self.key)
         t0 = time.perf_counter()
-        carry["state"], _ = block(rollout(*carry["state"], key))
-        return config.batch_size / (time.perf_counter() - t0)
-
-    return once
+        self.carry, _ = block(self.rollout(*self.carry, key))
+        return self.steps / (time.perf_counter() - t0)
 
 
 def _sb3_timer(config, steps: int, network: str) -> tuple[Callable[[], float] | None, str]:
@@ -150,7 +152,7 @@ def run(args) -> dict:
     configs = {mode: c.replace(total_steps=c.batch_size * args.updates) for mode, c in configs.items()}
     for mode, config in configs.items():
         timers[mode] = _TrainingTimer(config, env, talent_space(config), args.updates)
-    timers["env_only"] = _env_timer(env, configs["codesign"], timers["codesign"].state)
+    timers["env_only"] = _RolloutTimer(env, configs["codesign"], timers["codesign"].state)
     multi = f"codesign_{args.devices}_devices"
     if args.devices > 1:
         config = configs["codesign"]

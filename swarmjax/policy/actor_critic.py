@@ -43,6 +43,12 @@ from swarmjax.policy.talent import TalentDistribution, TalentHead
 #: Path classes, one decoder each (action index ``c * B + b``).
 NUM_PATH_CLASSES = 3
 
+#: The graphs each embedding set encodes, one GCAPCN each (parameters ``<graph>_encoder``).
+GRAPHS = ("uav", "ugv", "bld", "adv")
+
+#: Name prefixes of the embedding sets: the actor's (shared with the critic by default), the critic's.
+EMBEDDING_SETS = ("", "critic_")
+
 #: Node encoders the network can use: the paper's GCAPCN, or a per-node MLP that ignores the
 #: graph (the ablation that asks what the graph convolution buys).
 ENCODERS = ("gcapcn", "mlp")
@@ -129,19 +135,13 @@ class ActorCritic(nn.Module):
                 return NodeMLP(self.width, name=name)
             return GCAPCN(self.width, self.moments, self.hops, self.layers, self.normalized_laplacian, name=name)
 
-        self.uav_encoder = encoder("uav_encoder")
-        self.ugv_encoder = encoder("ugv_encoder")
-        self.bld_encoder = encoder("bld_encoder")
-        self.adv_encoder = encoder("adv_encoder")
-        self.acting_embed = nn.Dense(self.width)
-        self.talent_embed = nn.Dense(self.width)
-        if not self.shared_encoders:
-            self.critic_uav_encoder = encoder("critic_uav_encoder")
-            self.critic_ugv_encoder = encoder("critic_ugv_encoder")
-            self.critic_bld_encoder = encoder("critic_bld_encoder")
-            self.critic_adv_encoder = encoder("critic_adv_encoder")
-            self.critic_acting_embed = nn.Dense(self.width)
-            self.critic_talent_embed = nn.Dense(self.width)
+        # The actor's encoders and embeddings (``uav_encoder``, ..., ``talent_embed``) and, when
+        # not shared, the critic's own set under the same names with ``critic_`` in front.
+        for prefix in EMBEDDING_SETS[: 1 if self.shared_encoders else 2]:
+            for graph in GRAPHS:
+                setattr(self, f"{prefix}{graph}_encoder", encoder(f"{prefix}{graph}_encoder"))
+            setattr(self, f"{prefix}acting_embed", nn.Dense(self.width))
+            setattr(self, f"{prefix}talent_embed", nn.Dense(self.width))
         # One set of decoder weights per path class, evaluated as one batched op.
         self.decoders = nn.vmap(
             AttentionDecoder,
@@ -159,16 +159,17 @@ class ActorCritic(nn.Module):
             self.greedy_weight = self.param("greedy_weight", nn.initializers.constant(self.greedy_prior), ())
 
     def _embed(
-        self, obs: Observation, buildings: jnp.ndarray, encoders: tuple[nn.Module, ...], acting_embed: nn.Module
-    ) -> tuple[list[jnp.ndarray], jnp.ndarray]:
-        """The context's graph parts ``[mean F_BLD, mean F_UAV, mean F_UGV, mean F_ADV, F_ACT]``
-        (each ``f32[..., h]``) and the building embeddings ``F_BLD`` ``f32[..., B, h]``."""
-        uav, ugv, bld, adv = encoders
-        f_uav = uav(obs.uav, obs.uav_adj, obs.uav_mask)
-        f_ugv = ugv(obs.ugv, obs.ugv_adj, obs.ugv_mask)
-        f_bld = bld(buildings, obs.bld_adj, obs.bld_mask)
-        f_adv = adv(obs.adversaries, obs.adv_adj, obs.adv_mask)
-        f_act = acting_embed(jnp.concatenate([obs.acting, obs.mission], -1))
+        self, obs: Observation, buildings: jnp.ndarray, prefix: str
+    ) -> tuple[list[jnp.ndarray], jnp.ndarray, jnp.ndarray]:
+        """With the embedding set named by ``prefix`` (:data:`EMBEDDING_SETS`): the context's graph
+        parts ``[mean F_BLD, mean F_UAV, mean F_UGV, mean F_ADV, F_ACT]`` (each ``f32[..., h]``),
+        the building embeddings ``F_BLD`` ``f32[..., B, h]`` and the talent embedding ``F_TAL``."""
+        part = lambda name: getattr(self, prefix + name)  # noqa: E731
+        f_uav = part("uav_encoder")(obs.uav, obs.uav_adj, obs.uav_mask)
+        f_ugv = part("ugv_encoder")(obs.ugv, obs.ugv_adj, obs.ugv_mask)
+        f_bld = part("bld_encoder")(buildings, obs.bld_adj, obs.bld_mask)
+        f_adv = part("adv_encoder")(obs.adversaries, obs.adv_adj, obs.adv_mask)
+        f_act = part("acting_embed")(jnp.concatenate([obs.acting, obs.mission], -1))
         graphs = [
             masked_mean(f_bld, obs.bld_mask),
             masked_mean(f_uav, obs.uav_mask),
@@ -176,7 +177,7 @@ class ActorCritic(nn.Module):
             masked_mean(f_adv, obs.adv_mask),
             f_act,
         ]
-        return graphs, f_bld
+        return graphs, f_bld, part("talent_embed")(obs.talents)
 
     def __call__(self, obs: Observation, undecided: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray, TalentDistribution]:
         """Evaluate the policy.
@@ -192,9 +193,7 @@ class ActorCritic(nn.Module):
             distribution.
         """
         buildings = building_features(obs) if self.derived_features else obs.buildings
-        encoders = (self.uav_encoder, self.ugv_encoder, self.bld_encoder, self.adv_encoder)
-        graphs, f_bld = self._embed(obs, buildings, encoders, self.acting_embed)
-        f_tal = self.talent_embed(obs.talents)
+        graphs, f_bld, f_tal = self._embed(obs, buildings, "")
         context = jnp.concatenate([*graphs, f_tal], -1)
 
         logits = self.decoders(context, f_bld, obs.bld_mask)  # [..., 3, B]
@@ -207,11 +206,7 @@ class ActorCritic(nn.Module):
         logits = jnp.where(mask, logits, MASKED_LOGIT)
 
         if not self.shared_encoders:
-            encoders = (
-                self.critic_uav_encoder, self.critic_ugv_encoder, self.critic_bld_encoder, self.critic_adv_encoder
-            )
-            graphs, _ = self._embed(obs, buildings, encoders, self.critic_acting_embed)
-            f_tal = self.critic_talent_embed(obs.talents)
+            graphs, _, f_tal = self._embed(obs, buildings, "critic_")
         f_tal = jnp.where(undecided[..., None], self.undecided_talents, f_tal)
         critic_in = jnp.concatenate([*graphs, f_tal], -1)
         value = self.value_out(jnp.tanh(self.value_hidden(critic_in)))[..., 0]

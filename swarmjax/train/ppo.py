@@ -366,18 +366,16 @@ def make_trainer(
         value_loss = 0.5 * jnp.maximum((value - batch.target) ** 2, (value_clipped - batch.target) ** 2).mean()
         entropy = hybrid_entropy(logits, dist, tr.undecided).mean()
         loss = policy_loss + config.vf_coef * value_loss - config.ent_coef * entropy
-        teacher = {}
-        if config.kickstart_coef:
-            teacher["teacher_ce"] = teacher_cross_entropy(logits, tr.obs)
-            loss = loss + teacher_weight * teacher["teacher_ce"]
         stats = {
-            **teacher,
             "policy_loss": policy_loss,
             "value_loss": value_loss,
             "entropy": entropy,
             "approx_kl": ((ratio - 1.0) - jnp.log(ratio)).mean(),
             "clip_frac": (jnp.abs(ratio - 1.0) > config.clip_eps).mean(),
         }
+        if config.kickstart_coef:
+            stats["teacher_ce"] = teacher_cross_entropy(logits, tr.obs)
+            loss = loss + teacher_weight * stats["teacher_ce"]
         return loss, stats
 
     def sgd_step(
