@@ -1,13 +1,17 @@
-"""The talent-infused actor-critic: shapes, masking, the hybrid distribution, the decoder, GCAPCN equivariance."""
+"""The talent-infused actor-critic: shapes, masking, the hybrid distribution, the decoder, GCAPCN equivariance,
+the dense layer's gradient."""
 
 import functools
 import math
 
+import chex
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from swarmjax.env.types import Observation
 from swarmjax.policy import (
@@ -20,6 +24,7 @@ from swarmjax.policy import (
     hybrid_log_prob,
 )
 from swarmjax.policy.attention import AttentionDecoder, _Kernel
+from swarmjax.policy.dense import Dense, dot_general
 
 U, G, B, A = 3, 2, 5, 4
 E = 6  # batch of observations
@@ -311,3 +316,32 @@ def test_unknown_encoder_is_a_clear_error():
         preset("quick", path_classes=2)
     with pytest.raises(SwarmjaxError, match="greedy_prior"):
         preset("quick", greedy_prior=-1.0)
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    batch=st.lists(st.integers(1, 5), min_size=0, max_size=2),
+    features=st.integers(1, 9),
+    width=st.integers(1, 9),
+    seed=st.integers(0, 2**16),
+)
+def test_dense_is_flax_dense_with_the_same_gradients(batch, features, width, seed):
+    k_x, k_init, k_mask = jax.random.split(jax.random.PRNGKey(seed), 3)
+    x = jax.random.normal(k_x, (*batch, features))
+    keep = (jax.random.uniform(k_mask, (*batch, 1)) > 0.3).astype(jnp.float32)
+    ours, flax_dense = Dense(width), nn.Dense(width)
+    params = flax_dense.init(k_init, x)
+    chex.assert_trees_all_equal(ours.init(k_init, x), params)
+
+    def grad(layer):
+        # A GCAPCN-like elementwise chain behind the layer, as in the encoders.
+        return jax.jit(jax.grad(lambda p, x: jnp.sum(jnp.tanh(layer.apply(p, x) * keep) ** 2), argnums=(0, 1)))
+
+    np.testing.assert_array_equal(ours.apply(params, x), flax_dense.apply(params, x))
+    chex.assert_trees_all_close(grad(ours)(params, x), grad(flax_dense)(params, x), rtol=1e-5, atol=1e-6)
+
+
+def test_dense_dot_general_leaves_other_contractions_to_lax():
+    lhs, rhs = jnp.arange(24.0).reshape(2, 3, 4), jnp.arange(24.0).reshape(2, 4, 3)
+    numbers = (((2,), (1,)), ((0,), (0,)))  # a batched product, not a dense layer's
+    np.testing.assert_array_equal(dot_general(lhs, rhs, numbers), jax.lax.dot_general(lhs, rhs, numbers))

@@ -36,6 +36,7 @@ import jax.numpy as jnp
 from swarmjax.env.baselines import greedy_policy
 from swarmjax.env.types import Observation
 from swarmjax.policy.attention import MASKED_LOGIT, AttentionDecoder
+from swarmjax.policy.dense import Dense
 from swarmjax.policy.features import building_features
 from swarmjax.policy.gcapcn import GCAPCN, masked_mean
 from swarmjax.policy.talent import TalentDistribution, TalentHead
@@ -63,8 +64,8 @@ class NodeMLP(nn.Module):
     def __call__(self, x: jnp.ndarray, adj: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
         del adj
         keep = mask[..., None].astype(x.dtype)
-        hidden = jnp.tanh(nn.Dense(self.width, name="hidden")(x))
-        return nn.Dense(self.width, name="out")(hidden) * keep
+        hidden = jnp.tanh(Dense(self.width, name="hidden")(x))
+        return Dense(self.width, name="out")(hidden) * keep
 
 
 def restrict_to_shortest(action_mask: jnp.ndarray, num_bld: int) -> jnp.ndarray:
@@ -140,8 +141,8 @@ class ActorCritic(nn.Module):
         for prefix in EMBEDDING_SETS[: 1 if self.shared_encoders else 2]:
             for graph in GRAPHS:
                 setattr(self, f"{prefix}{graph}_encoder", encoder(f"{prefix}{graph}_encoder"))
-            setattr(self, f"{prefix}acting_embed", nn.Dense(self.width))
-            setattr(self, f"{prefix}talent_embed", nn.Dense(self.width))
+            setattr(self, f"{prefix}acting_embed", Dense(self.width))
+            setattr(self, f"{prefix}talent_embed", Dense(self.width))
         # One set of decoder weights per path class, evaluated as one batched op.
         self.decoders = nn.vmap(
             AttentionDecoder,
@@ -151,8 +152,8 @@ class ActorCritic(nn.Module):
             variable_axes={"params": 0},
             split_rngs={"params": True},
         )(self.width, self.heads, self.clip, self.pointer_init_scale)
-        self.value_hidden = nn.Dense(self.width)
-        self.value_out = nn.Dense(1)
+        self.value_hidden = Dense(self.width)
+        self.value_out = Dense(1)
         self.talent_head = TalentHead(init_log_std=self.talent_init_log_std)
         self.undecided_talents = self.param("undecided_talents", nn.initializers.zeros, (self.width,))
         if self.greedy_prior:

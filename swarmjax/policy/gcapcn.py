@@ -17,6 +17,8 @@ from __future__ import annotations
 import flax.linen as nn
 import jax.numpy as jnp
 
+from swarmjax.policy.dense import Dense
+
 
 def laplacian(adj: jnp.ndarray, mask: jnp.ndarray, normalized: bool = False) -> jnp.ndarray:
     """Graph Laplacian ``L = D - Omega`` of the real nodes, or ``D^-1/2 L D^-1/2``.
@@ -71,7 +73,7 @@ class GCAPCN(nn.Module):
         """
         keep = mask[..., None].astype(x.dtype)
         lap = laplacian(adj, mask, self.normalized)
-        f0 = nn.Dense(self.width, name="embed")(x) * keep
+        f0 = Dense(self.width, name="embed")(x) * keep
         f = f0
         for layer in range(self.layers):
             capsules = []
@@ -82,8 +84,8 @@ class GCAPCN(nn.Module):
                     filtered = lap @ filtered
             # Capsules are (N, h) blocks; concatenating along features keeps nodes independent of
             # each other except through L, which is what makes the layer permutation-equivariant.
-            f = jnp.tanh(nn.Dense(self.width, name=f"capsule_{layer}")(jnp.concatenate(capsules, -1))) * keep
-        return (nn.Dense(self.width, name="out")(f) + f0) * keep
+            f = jnp.tanh(Dense(self.width, name=f"capsule_{layer}")(jnp.concatenate(capsules, -1))) * keep
+        return (Dense(self.width, name="out")(f) + f0) * keep
 
 
 def masked_mean(f: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
