@@ -4,8 +4,8 @@ JAX's transpose rule for ``y = x W`` computes the weight gradient as ``(dy^T x)^
 lowers that product with a copy of ``dy`` into transposed layout and fuses the elementwise
 backward chain that produces ``dy`` (the ``tanh``, the node masks, the GCAPCN moments) into the
 copy, which then runs in a cache-hostile order; written as ``x^T dy``, the same product goes to
-XNNPACK without a copy. In the quick network's minibatch gradient those copies took a fifth of
-the time. The layer's parameters, initialisation and function are ``nn.Dense``'s; its gradients
+YNNPACK (:mod:`swarmjax._compile`) without a copy. In the quick network's minibatch gradient those
+copies took a fifth of the time. The layer's parameters, initialisation and function are ``nn.Dense``'s; its gradients
 agree with the plain computation to float rounding.
 
 The decoders' products stay plain einsums: written the same way, the query's (whose input, the
