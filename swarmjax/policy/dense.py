@@ -5,8 +5,9 @@ lowers that product with a copy of ``dy`` into transposed layout and fuses the e
 backward chain that produces ``dy`` (the ``tanh``, the node masks, the GCAPCN moments) into the
 copy, which then runs in a cache-hostile order; written as ``x^T dy``, the same product goes to
 YNNPACK (:mod:`swarmjax._compile`) without a copy. In the quick network's minibatch gradient those
-copies took a fifth of the time. The layer's parameters, initialisation and function are ``nn.Dense``'s; its gradients
-agree with the plain computation to float rounding.
+copies took a fifth of the time. The layer's parameters, initialisation and function are
+``nn.Dense``'s; its gradients agree with the plain computation to float rounding. Measured on CPU
+only; on an accelerator the rewrite is the same product and was not timed.
 
 The decoders' products stay plain einsums: written the same way, the query's (whose input, the
 context, all three decoders share) ran 10 % slower, the others within 2 %.
@@ -27,7 +28,7 @@ def _project(x: jnp.ndarray, kernel: jnp.ndarray) -> jnp.ndarray:
 
 
 def _project_fwd(x: jnp.ndarray, kernel: jnp.ndarray) -> tuple[jnp.ndarray, tuple[jnp.ndarray, jnp.ndarray]]:
-    return x @ kernel, (x, kernel)
+    return _project(x, kernel), (x, kernel)
 
 
 def _project_bwd(saved: tuple[jnp.ndarray, jnp.ndarray], dy: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
