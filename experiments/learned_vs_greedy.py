@@ -2,8 +2,9 @@
 test bank scenario by scenario, and on the run's own training distribution.
 
 Each training seed's policy and greedy fly that seed's learned talents, so the body is the same
-and only the tactics differ. Writes ``OUT`` (JSON) and prints one line per seed and the test
-scenarios where the two differ most:
+and only the tactics differ. Both are scored on success and on the paper's reward (Eq. 12), the
+quantity PPO maximises. Writes ``OUT`` (JSON) and prints one line per seed and the test scenarios
+where the two differ most:
 
     python experiments/learned_vs_greedy.py runs/quick/train_codesign --out runs/quick/learned_vs_greedy.json
 """
@@ -61,16 +62,21 @@ def main() -> int:
     }
     rows = [
         {"seed": seed, "talents": np.asarray(learned.talents[seed]).tolist()}
-        | {f"{split}_{name}": result[name]["per_seed"][seed]["success_rate"]
-           for split, result in results.items() for name in entrants}
+        | {f"{split}_{name}{suffix}": result[name]["per_seed"][seed][metric]
+           for split, result in results.items() for name in entrants
+           for suffix, metric in (("", "success_rate"), ("_reward", "reward_mean"))}
         for seed in range(learned.seeds)
     ]
     for row in rows:
-        print(f"seed {row['seed']}: test bank learned {row['test_learned']:.3f} greedy {row['test_greedy']:.3f}; "
-              f"training distribution learned {row['train_learned']:.3f} greedy {row['train_greedy']:.3f}")
+        print(f"seed {row['seed']}: test bank learned {row['test_learned']:.3f} greedy {row['test_greedy']:.3f} "
+              f"(reward {row['test_learned_reward']:.3f} / {row['test_greedy_reward']:.3f}); training distribution "
+              f"learned {row['train_learned']:.3f} greedy {row['train_greedy']:.3f} "
+              f"(reward {row['train_learned_reward']:.3f} / {row['train_greedy_reward']:.3f})")
     per_scenario = {name: np.asarray(results["test"][name]["per_scenario_success"]) for name in entrants}
     gap = per_scenario["learned"] - per_scenario["greedy"]
     summary = {split: {name: results[split][name]["success_rate"] for name in entrants} for split in banks}
+    # The paper's reward (Eq. 12) is what PPO maximises; success is one of its terms.
+    summary["reward"] = {split: {name: results[split][name]["reward_mean"] for name in entrants} for split in banks}
     summary["test_scenarios_equal"] = int((np.abs(gap) < 0.05).sum())
     # Test scenarios with counts the training distribution never draws, met out of distribution.
     outside = np.array([bool(o) for o in outside_ranges(test_bank, env.config)])
@@ -80,8 +86,10 @@ def main() -> int:
         }
     summary["test_per_scenario"] = {name: rates.tolist() for name, rates in per_scenario.items()}
     write_json(Path(args.out), {"run": str(args.run), "episodes": episodes, "summary": summary, "per_seed": rows})
-    print(f"mean: test bank learned {summary['test']['learned']:.3f} greedy {summary['test']['greedy']:.3f}; "
-          f"training distribution learned {summary['train']['learned']:.3f} greedy {summary['train']['greedy']:.3f}")
+    for split, label in (("test", "test bank"), ("train", "training distribution")):
+        success, reward = summary[split], summary["reward"][split]
+        print(f"mean, {label}: success learned {success['learned']:.3f} greedy {success['greedy']:.3f}; "
+              f"reward learned {reward['learned']:.3f} greedy {reward['greedy']:.3f}")
     for where in ("test_inside_training_ranges", "test_outside_training_ranges"):
         part = summary[where]
         print(f"{where.replace('_', ' ')} ({part['scenarios']} scenarios): learned {part['learned']:.3f} "
