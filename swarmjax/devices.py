@@ -38,12 +38,16 @@ def use_devices(n: int) -> list:
     return devices[:n]
 
 
+def fitting_devices(limit: int, size: int) -> int:
+    """The largest device count up to ``limit`` that splits ``size`` evenly."""
+    return max(d for d in range(1, limit + 1) if size % d == 0)
+
+
 def auto_devices(num_envs: int) -> int:
     """``--devices auto``: every accelerator, or on a CPU one host device per core (at most
     :data:`MAX_AUTO_CPU_DEVICES`); the largest such count that divides ``num_envs``."""
     _ask_cpu_devices(min(os.cpu_count() or 1, MAX_AUTO_CPU_DEVICES))
-    available = len(jax.devices())
-    return max(d for d in range(1, available + 1) if num_envs % d == 0)
+    return fitting_devices(len(jax.devices()), num_envs)
 
 
 def parse_devices(text: str, num_envs: int) -> int:

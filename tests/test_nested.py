@@ -1,11 +1,16 @@
 """The nested baseline at a tiny scale: population training equals per-design training, infeasible
-designs are masked, a killed search resumes where it stopped, the study writes its report, and bad
-input is one ``error:`` line.
+designs are masked, a population split over two devices trains as on one, a killed search resumes
+where it stopped, the study writes its report, and bad input is one ``error:`` line.
 
 Every test shares one set of compiled population programs (4 lanes, a width-8 network, 2 PPO
 updates of 8 x 8 decisions per design), so the module compiles the population programs once."""
 
 import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -92,6 +97,44 @@ def test_population_training_equals_training_one_design(tiny):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b[lane]), rtol=1e-4, atol=1e-5)
 
 
+def test_a_population_split_over_two_devices_trains_as_on_one():
+    script = textwrap.dedent(
+        f"""
+        import sys, json
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        import jax, numpy as np
+        from test_nested import SMALL, TINY
+        from swarmjax.study import nested
+        from swarmjax.train import config as train_config
+        from swarmjax.train.run import training_env
+        train_config.PRESETS["quick"] = TINY
+        cfg = nested.NestedConfig(**SMALL)
+        env = training_env(cfg.train_config(), None)
+        designs = nested.initial_designs(jax.random.PRNGKey(4), cfg.population)
+        out = {{}}
+        for devices in (1, 2):
+            programs = nested.PopulationPrograms(cfg.train_config(), env, cfg.fitness_episodes, devices)
+            result = nested.evaluate_population(programs, designs, jax.random.PRNGKey(3))
+            leaf = jax.tree.leaves(result.state.params)[0]
+            out[devices] = {{
+                "params": [np.asarray(x).tolist() for x in jax.tree.leaves(result.state.params)],
+                "success": [f["success_rate"] for f in result.fitness],
+                "devices": len(leaf.sharding.device_set),
+            }}
+        print(json.dumps(out))
+        """
+    )
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
+    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    one, two = out["1"], out["2"]
+    assert one["devices"] == 1 and two["devices"] == 2  # the lanes did live on both devices
+    for a, b in zip(one["params"], two["params"]):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-4, atol=1e-5)
+    assert one["success"] == pytest.approx(two["success"], abs=1e-6)
+
+
 def test_infeasible_designs_are_masked_and_lose(tiny):
     programs = nested._programs(tiny)
     designs = nested.initial_designs(jax.random.PRNGKey(5), tiny.population)
@@ -152,6 +195,9 @@ def test_cli_bad_input_is_one_error_line(tmp_path, capsys):
     assert not (tmp_path / "a").exists()
     assert main(["nested", "--population", "1", "--out", str(tmp_path / "b")]) == 2
     assert "population must be at least 2" in capsys.readouterr().err
+    assert main(["nested", "--devices", "none", "--out", str(tmp_path / "d")]) == 2
+    assert "--devices must be a positive count or 'auto'" in capsys.readouterr().err
+    assert not (tmp_path / "d").exists()
     with pytest.raises(SystemExit) as exit_info:
         main(["nested", "--throughput", "one,two", "--out", str(tmp_path / "c")])
     assert exit_info.value.code == 2

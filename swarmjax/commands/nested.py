@@ -32,12 +32,18 @@ def register(sub) -> None:
     p.add_argument("--throughput", type=_sizes, help="population sizes to time in one vmap, e.g. 1,2,4,8")
     p.add_argument("--compare", action="store_true", help="also run co-design at equal compute and at its own budget")
     p.add_argument("--seed", type=int, help="base PRNG seed (default 0)")
+    p.add_argument(
+        "--devices", default="auto", metavar="N|auto",
+        help="devices to split each population's designs over (default auto: every accelerator, "
+        "on a CPU one host device per core, as many as divide the population)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--out", required=True, help="study folder; re-running with it reuses finished stages")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    from swarmjax.devices import parse_devices
     from swarmjax.study.nested import nested_preset, run_nested
 
     cfg = nested_preset(
@@ -53,6 +59,7 @@ def _run(args: argparse.Namespace) -> int:
         throughput=args.throughput,
         seed=args.seed,
     )
+    cfg = cfg.replace(devices=parse_devices(args.devices, cfg.population))
     report = run_nested(args.out, cfg, compare=args.compare, progress=not args.no_progress)
     print(report["effect"])
     cost = report["cost_model"]

@@ -6,7 +6,9 @@ trained for it from scratch, and the design's fitness is that policy's mission p
 30-scenario training bank. The paper estimated this at 2333 h (pop 120 x 40 generations x 20,000
 episodes per design, all 120 trainings in parallel on a hypothetical 240-thread machine); here all
 designs of a generation train as lanes of one ``vmap`` in one compiled program (each lane its own
-talents, network parameters and environments), on the jitted simulator.
+talents, network parameters and environments), on the jitted simulator. With several devices
+the lanes are split over them (``shard_map`` over a ``lanes`` mesh axis): the designs are
+independent, so the shards never communicate.
 
 Stages, each in its own folder under ``DIR`` (see :mod:`swarmjax.study.stages`):
 
@@ -37,8 +39,10 @@ from typing import Any, Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh, PartitionSpec
 
 from swarmjax.design import nsga2, quadcopter
+from swarmjax.devices import fitting_devices
 from swarmjax.env.types import TALENT_NAMES, EnvParams
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path, write_json
@@ -77,6 +81,9 @@ class NestedConfig:
         throughput: population sizes timed in one ``vmap`` by the ``throughput`` stage.
         compare_seeds: training seeds of each co-design study of ``compare``.
         seed: base PRNG seed.
+        devices: devices the lanes are split over (a population that it does not divide runs on
+            one device); the co-design studies of ``compare`` split their environments over as
+            many of them as divide their batch.
     """
 
     preset: str = "quick"
@@ -93,13 +100,14 @@ class NestedConfig:
     throughput: tuple[int, ...] = (1, 2, 4, 8)
     compare_seeds: int = 3
     seed: int = 0
+    devices: int = 1
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
             raise SwarmjaxError(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
         if self.population < 2:
             raise SwarmjaxError(f"population must be at least 2 (NSGA-II recombines pairs), got {self.population}")
-        for name in ("generations", "fitness_episodes", "episodes", "compare_seeds"):
+        for name in ("generations", "fitness_episodes", "episodes", "compare_seeds", "devices"):
             if getattr(self, name) < 1:
                 raise SwarmjaxError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.seeds is not None and self.seeds < 1:
@@ -146,36 +154,52 @@ def nested_preset(name: str, **overrides: Any) -> NestedConfig:
 # --------------------------------------------------------------------------------------------------
 
 
+#: The mesh axis that a population's lanes are split over.
+LANE_AXIS = "lanes"
+
+
 class PopulationPrograms:
     """The compiled programs that train and score ``P`` designs as ``P`` lanes of one ``vmap``.
 
     Each program is compiled ahead of time on its first call for a lane count, so compilation is
     timed apart from running (``compile_s``) and every later call of that shape runs at once.
+    With ``devices > 1``, a lane count that the devices divide is split over them, each device
+    running the ``vmap`` of its own lanes; other lane counts run on the first device.
 
     Args:
         config: each design's :class:`TrainConfig` (``fixed`` mode).
         env: the auto-resetting training environment (:func:`swarmjax.train.run.training_env`); its
             generator is the training bank, which also scores the designs.
         fitness_episodes: greedy episodes per design on that bank.
+        devices: devices to split the lanes over.
     """
 
-    def __init__(self, config: TrainConfig, env: Any, fitness_episodes: int):
+    def __init__(self, config: TrainConfig, env: Any, fitness_episodes: int, devices: int = 1):
+        available = jax.devices()
+        if devices > len(available):
+            raise SwarmjaxError(
+                f"--devices {devices} but JAX sees {len(available)} device(s); on CPU set "
+                f"XLA_FLAGS=--xla_force_host_platform_device_count={devices}"
+            )
         self.config = config
         self.env = env
+        self.devices = devices
         self.trainer: Trainer = make_trainer(config, env)
         self.chunk = default_chunk(config.num_updates)
         self.compile_s: dict[str, float] = {}
         self._exe: dict[tuple[str, int], Any] = {}
+        self._mesh = Mesh(np.asarray(available[:devices]), (LANE_AXIS,))
         network, bank = self.trainer.network, env.generator
 
         def score_one(params: Any, talents: jnp.ndarray, key: jax.Array) -> dict:
             policy = lambda _k, obs: greedy_action(network, params, obs)  # noqa: E731
             return rollout(env.env, policy, bank, key, fitness_episodes, lambda _k: EnvParams(talents=talents))
 
-        self._jit: dict[str, Callable] = {
-            "init": jax.jit(jax.vmap(self.trainer.init)),
-            "score": jax.jit(jax.vmap(score_one)),
-        }
+        self._lanes: dict[str, Callable] = {"init": jax.vmap(self.trainer.init), "score": jax.vmap(score_one)}
+
+    def lane_devices(self, lanes: int) -> int:
+        """Devices that ``lanes`` lanes run on."""
+        return self.devices if lanes % self.devices == 0 else 1
 
     def timed(self, call: Callable[[], Any]) -> tuple[Any, float]:
         """``call()``'s result (ready) and its wall time less any compilation it triggered."""
@@ -184,36 +208,44 @@ class PopulationPrograms:
         out = jax.block_until_ready(call())
         return out, time.perf_counter() - t0 - (sum(self.compile_s.values()) - compiled)
 
-    def _run(self, name: str, fn: Callable, *args: Any) -> Any:
+    def _run(self, name: str, *args: Any) -> Any:
         lanes = jax.tree.leaves(args)[0].shape[0]
         if (name, lanes) not in self._exe:
+            fn = self._lanes[name]
+            if self.lane_devices(lanes) > 1:
+                # Every argument and result is stacked over lanes; the simulator's tick loop mixes
+                # per-device keys with constants made inside the mapped function, which the
+                # replication check rejects although each result is per device (as in training).
+                lane = PartitionSpec(LANE_AXIS)
+                fn = jax.shard_map(fn, mesh=self._mesh, in_specs=lane, out_specs=lane, check_vma=False)
             t0 = time.perf_counter()
-            self._exe[name, lanes] = fn.lower(*args).compile()
+            self._exe[name, lanes] = jax.jit(fn).lower(*args).compile()
             self.compile_s[f"{name}@{lanes}"] = time.perf_counter() - t0
         return self._exe[name, lanes](*args)
 
     def init(self, keys: jax.Array, talents: jnp.ndarray) -> TrainState:
         """Fresh lanes: ``keys u32[P, 2]``, ``talents f32[P, 3]`` -> a :class:`TrainState` stacked over ``P``."""
-        return self._run("init", self._jit["init"], keys, talents)
+        return self._run("init", keys, talents)
 
     def advance(self, state: TrainState, updates: int | None = None) -> tuple[TrainState, dict]:
         """``updates`` PPO updates (default ``chunk``) of every lane; metrics ``[P, updates, ...]``."""
         n = self.chunk if updates is None else updates
         name = f"advance{n}"
-        if name not in self._jit:
-            self._jit[name] = jax.jit(jax.vmap(lambda s: self.trainer.update_chunk(s, n)))
-        return self._run(name, self._jit[name], state)
+        self._lanes.setdefault(name, jax.vmap(lambda s: self.trainer.update_chunk(s, n)))
+        return self._run(name, state)
 
     def score(self, params: Any, talents: jnp.ndarray, keys: jax.Array) -> dict:
         """Greedy training-bank episodes of every lane: per-episode arrays ``[P, fitness_episodes]``."""
-        return self._run("score", self._jit["score"], params, talents, keys)
+        return self._run("score", params, talents, keys)
 
 
 @functools.lru_cache(maxsize=4)
-def population_programs(config: TrainConfig, map_path: str | None, fitness_episodes: int) -> PopulationPrograms:
+def population_programs(
+    config: TrainConfig, map_path: str | None, fitness_episodes: int, devices: int = 1
+) -> PopulationPrograms:
     """The programs of a setting, kept per process: the search, the final training and the
     throughput stage (and tests) share one set of compilations."""
-    return PopulationPrograms(config, training_env(config, map_path), fitness_episodes)
+    return PopulationPrograms(config, training_env(config, map_path), fitness_episodes, devices)
 
 
 class PopulationResult(NamedTuple):
@@ -348,7 +380,7 @@ def best_index(f: np.ndarray, feasible: np.ndarray) -> int:
 
 
 def _programs(cfg: NestedConfig) -> PopulationPrograms:
-    return population_programs(cfg.train_config(), cfg.map_path, cfg.fitness_episodes)
+    return population_programs(cfg.train_config(), cfg.map_path, cfg.fitness_episodes, cfg.devices)
 
 
 def _bar(total: int, desc: str, enabled: bool):
@@ -573,8 +605,10 @@ def measure_throughput(programs: PopulationPrograms, sizes, *, rounds: int = 3, 
             "steps_per_s": p * batch / best[p],
             "design_steps_per_s": batch / best[p],
             "compile_s": compile_s[p],
+            "devices": programs.lane_devices(p),
         })  # fmt: skip
-        log(f"  {p:4d} designs in one vmap: {p * batch / best[p]:8.0f} decisions/s ({best[p]:.2f} s per update)")
+        log(f"  {p:4d} designs in one vmap on {programs.lane_devices(p)} device(s): {p * batch / best[p]:8.0f} "
+            f"decisions/s ({best[p]:.2f} s per update)")
     return rows
 
 
@@ -607,6 +641,7 @@ def _stage_compare(cfg: NestedConfig, folder: Path, results: dict, *, log) -> di
         if steps is not None and steps < train.batch_size:
             study = dataclasses.replace(study, steps=train.batch_size)
             train = study.train_config("codesign")
+        study = dataclasses.replace(study, devices=fitting_devices(cfg.devices, train.num_envs))
         log(f"  co-design, {name} budget: {train.num_updates * train.batch_size:,} decisions per seed")
         report = run_codesign(folder / name, study, log=lambda line, n=name: log(f"    [{n}] {line}"))
         out[name] = {

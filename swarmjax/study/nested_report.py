@@ -329,10 +329,11 @@ def _markdown(r: dict, history: list[dict]) -> str:
         "",
         "## Throughput: designs in one vmap",
         "",
-        "| designs per vmap | decisions/s (all lanes) | per design | designs trained per hour | compile |",
-        "|---|---|---|---|---|",
+        "| designs per vmap | devices | decisions/s (all lanes) | per design | designs trained per hour | compile |",
+        "|---|---|---|---|---|---|",
         *[
-            f"| {row['population']} | {row['steps_per_s']:,.0f} | {row['design_steps_per_s']:,.0f} | "
+            f"| {row['population']} | {row['devices']} | {row['steps_per_s']:,.0f} | "
+            f"{row['design_steps_per_s']:,.0f} | "
             f"{row['designs_per_hour']:,.1f} | "
             f"{duration_text(row['compile_s']) if row['compile_s'] > 0.5 else 'reused'} |"
             for row in r["throughput"]
