@@ -116,10 +116,14 @@ def test_a_population_split_over_two_devices_trains_as_on_one():
             programs = nested.PopulationPrograms(cfg.train_config(), env, cfg.fitness_episodes, devices)
             result = nested.evaluate_population(programs, designs, jax.random.PRNGKey(3))
             leaf = jax.tree.leaves(result.state.params)[0]
+            # Lanes cut from a larger population, as the throughput stage cuts them: the first two
+            # of four sit on one device, to be split again; a single lane runs on one device.
+            rows = nested.measure_throughput(programs, (1, 2, 4), rounds=1, log=lambda s: None)
             out[devices] = {{
                 "params": [np.asarray(x).tolist() for x in jax.tree.leaves(result.state.params)],
                 "success": [f["success_rate"] for f in result.fitness],
                 "devices": len(leaf.sharding.device_set),
+                "throughput_devices": [r["devices"] for r in rows],
             }}
         print(json.dumps(out))
         """
@@ -130,6 +134,7 @@ def test_a_population_split_over_two_devices_trains_as_on_one():
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     one, two = out["1"], out["2"]
     assert one["devices"] == 1 and two["devices"] == 2  # the lanes did live on both devices
+    assert one["throughput_devices"] == [1, 1, 1] and two["throughput_devices"] == [1, 2, 2]
     for a, b in zip(one["params"], two["params"]):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-4, atol=1e-5)
     assert one["success"] == pytest.approx(two["success"], abs=1e-6)

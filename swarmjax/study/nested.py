@@ -39,10 +39,10 @@ from typing import Any, Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh, PartitionSpec
+from jax.sharding import Mesh, NamedSharding, PartitionSpec, SingleDeviceSharding
 
 from swarmjax.design import nsga2, quadcopter
-from swarmjax.devices import fitting_devices
+from swarmjax.devices import fitting_devices, use_devices
 from swarmjax.env.types import TALENT_NAMES, EnvParams
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path, write_json
@@ -175,12 +175,6 @@ class PopulationPrograms:
     """
 
     def __init__(self, config: TrainConfig, env: Any, fitness_episodes: int, devices: int = 1):
-        available = jax.devices()
-        if devices > len(available):
-            raise SwarmjaxError(
-                f"--devices {devices} but JAX sees {len(available)} device(s); on CPU set "
-                f"XLA_FLAGS=--xla_force_host_platform_device_count={devices}"
-            )
         self.config = config
         self.env = env
         self.devices = devices
@@ -188,7 +182,7 @@ class PopulationPrograms:
         self.chunk = default_chunk(config.num_updates)
         self.compile_s: dict[str, float] = {}
         self._exe: dict[tuple[str, int], Any] = {}
-        self._mesh = Mesh(np.asarray(available[:devices]), (LANE_AXIS,))
+        self._mesh = Mesh(np.asarray(use_devices(devices)), (LANE_AXIS,))
         network, bank = self.trainer.network, env.generator
 
         def score_one(params: Any, talents: jnp.ndarray, key: jax.Array) -> dict:
@@ -210,13 +204,18 @@ class PopulationPrograms:
 
     def _run(self, name: str, *args: Any) -> Any:
         lanes = jax.tree.leaves(args)[0].shape[0]
+        split = self.lane_devices(lanes) > 1
+        lane = PartitionSpec(LANE_AXIS)
+        # A compiled program takes its arguments only as it was compiled for them, and lanes cut
+        # from a larger population (the throughput stage) arrive laid out for that one.
+        where = NamedSharding(self._mesh, lane) if split else SingleDeviceSharding(self._mesh.devices.flat[0])
+        args = jax.device_put(args, where)
         if (name, lanes) not in self._exe:
             fn = self._lanes[name]
-            if self.lane_devices(lanes) > 1:
+            if split:
                 # Every argument and result is stacked over lanes; the simulator's tick loop mixes
                 # per-device keys with constants made inside the mapped function, which the
                 # replication check rejects although each result is per device (as in training).
-                lane = PartitionSpec(LANE_AXIS)
                 fn = jax.shard_map(fn, mesh=self._mesh, in_specs=lane, out_specs=lane, check_vma=False)
             t0 = time.perf_counter()
             self._exe[name, lanes] = jax.jit(fn).lower(*args).compile()
