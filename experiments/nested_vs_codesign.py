@@ -37,7 +37,7 @@ def paper_network_cost(sizes: list[int], decisions_per_episode: float, fitness_e
     fastest = max(rows, key=lambda r: r["steps_per_s"])
     return {
         "rows": rows,
-        "cost": nested_report.paper_protocol_cost(fastest["design_steps_per_s"], decisions_per_episode),
+        "cost": nested_report.paper_protocol_cost(fastest["steps_per_s"], fastest["population"], decisions_per_episode),
         "note": "PPO updates only (scoring excluded); decisions per episode from the nested run",
     }
 

@@ -84,6 +84,23 @@ def test_rerun_reuses_every_stage(study, tiny):
     assert again["nested"] == report["nested"] and again["design"] == report["design"]
 
 
+def test_the_cost_model_counts_designs_trained_side_by_side():
+    from swarmjax.study.nested_report import paper_protocol_cost
+
+    # 1,000 decisions/s over 4 lanes, 10 decisions per episode: a design is 200,000 decisions, so
+    # 200 s of the machine, and one takes 800 s from start to end with three others beside it.
+    four = paper_protocol_cost(1000.0, 4, 10.0, other_s_per_design=5.0)
+    assert four["seconds_per_design"] == pytest.approx(205.0)
+    assert four["design_latency_s"] == pytest.approx(820.0)
+    assert four["hours_per_generation"] == pytest.approx(120 * 205.0 / 3600)
+    assert four["hours_this_machine"] == pytest.approx(120 * 40 * 205.0 / 3600)
+    assert four["codesign_training_hours_this_machine"] == pytest.approx(3_000_000 / 1000.0 / 3600)
+    # The machine's rate sets the run's length; how it is split over lanes only sets the latency.
+    one = paper_protocol_cost(1000.0, 1, 10.0, other_s_per_design=5.0)
+    assert one["hours_this_machine"] == pytest.approx(four["hours_this_machine"])
+    assert one["design_latency_s"] == pytest.approx(205.0)
+
+
 def test_population_training_equals_training_one_design(tiny):
     programs = nested._programs(tiny)
     key = jax.random.PRNGKey(3)

@@ -30,40 +30,46 @@ if TYPE_CHECKING:
 
 
 def paper_protocol_cost(
-    design_steps_per_s: float, decisions_per_episode: float, other_s_per_design: float = 0.0
+    steps_per_s: float, side_by_side: int, decisions_per_episode: float, other_s_per_design: float = 0.0
 ) -> dict:
     """The paper's nested protocol (120 x 40 designs, 20,000 episodes each) at a measured rate.
 
     Args:
-        design_steps_per_s: training decisions per second per design (one lane of a population).
+        steps_per_s: training decisions per second of the whole machine, all lanes together.
+        side_by_side: designs that train at once at that rate (the lanes of one population).
         decisions_per_episode: measured decisions per training episode.
-        other_s_per_design: per-design cost besides the PPO updates (initialising, scoring).
+        other_s_per_design: machine time per design besides the PPO updates (initialising, scoring).
 
     Returns:
-        ``seconds_per_design``, ``hours_per_generation``, ``hours_this_machine`` (the whole run),
-        the same with the paper's episode length (``hours_this_machine_paper_decisions``: its
-        3M steps made 55,000 episodes, about 55 decisions each, where episodes here are shorter),
-        ``codesign_training_hours_this_machine`` (3M decisions at the same rate) and the ratios,
-        next to the paper's 2333 h.
+        ``design_latency_s`` (one design's training from start to end, ``side_by_side`` of them
+        at once), ``seconds_per_design`` (machine time per design), ``hours_per_generation``,
+        ``hours_this_machine`` (the whole run), the same with the paper's episode length
+        (``hours_this_machine_paper_decisions``: its 3M steps made 55,000 episodes, about 55
+        decisions each, where episodes here are shorter), ``codesign_training_hours_this_machine``
+        (3M decisions at the same decisions per second) and the ratios, next to the paper's 2333 h.
     """
     designs = paper.NESTED_PROTOCOL["population"] * paper.NESTED_PROTOCOL["generations"]
     decisions = paper.NESTED_PROTOCOL["episodes_per_design"] * decisions_per_episode
     paper_decisions = paper.NESTED_PROTOCOL["episodes_per_design"] * paper.CODESIGN_STEPS / paper.CODESIGN_EPISODES
-    per_design_s = decisions / design_steps_per_s + other_s_per_design
+    design_steps_per_s = steps_per_s / side_by_side
+    per_design_s = decisions / steps_per_s + other_s_per_design
     nested_h = designs * per_design_s / 3600.0
-    codesign_h = paper.CODESIGN_STEPS / design_steps_per_s / 3600.0
+    codesign_h = paper.CODESIGN_STEPS / steps_per_s / 3600.0
     return {
         "decisions_per_episode": decisions_per_episode,
+        "steps_per_s": steps_per_s,
+        "side_by_side": side_by_side,
         "design_steps_per_s": design_steps_per_s,
         "paper_protocol": {
             **paper.NESTED_PROTOCOL, "designs": designs, "decisions_per_design": decisions,
             "paper_decisions_per_design": paper_decisions,
         },
+        "design_latency_s": decisions / design_steps_per_s + side_by_side * other_s_per_design,
         "seconds_per_design": per_design_s,
         "hours_per_generation": paper.NESTED_PROTOCOL["population"] * per_design_s / 3600.0,
         "hours_this_machine": nested_h,
         "hours_this_machine_paper_decisions": designs
-        * (paper_decisions / design_steps_per_s + other_s_per_design)
+        * (paper_decisions / steps_per_s + other_s_per_design)
         / 3600.0,
         "paper_estimate_hours": paper.NESTED_HOURS,
         "paper_seconds_per_episode": paper.SECONDS_PER_EPISODE,
@@ -77,8 +83,9 @@ def cost_model(results: dict, cfg: NestedConfig) -> dict:
     """The measured per-design cost extrapolated to the paper's protocol on this machine.
 
     A design's training under the paper's protocol is 20,000 episodes of the measured decisions
-    per episode, at the per-design rate of the fastest measured population size, plus that
-    design's share of initialising and scoring; 120 x 40 such designs are the nested run.
+    per episode; the designs train side by side as the fastest measured population size does, at
+    its rate over all lanes, plus each design's share of initialising and scoring; 120 x 40 such
+    designs are the nested run.
     """
     rows = results["throughput"]["rows"]
     fastest = max(rows, key=lambda r: r["steps_per_s"])
@@ -86,10 +93,11 @@ def cost_model(results: dict, cfg: NestedConfig) -> dict:
     if dpe is None:
         return {"decisions_per_episode": None, "note": "no training episode finished; raise --steps"}
     return {
-        **paper_protocol_cost(fastest["design_steps_per_s"], dpe, results["throughput"]["other_s_per_design"]),
+        **paper_protocol_cost(
+            fastest["steps_per_s"], fastest["population"], dpe, results["throughput"]["other_s_per_design"]
+        ),
         "network": {k: cfg.train_config().to_dict()[k] for k in ("width", "heads", "moments", "hops", "layers")},
         "measured_population": fastest["population"],
-        "steps_per_s": fastest["steps_per_s"],
     }
 
 
@@ -354,20 +362,22 @@ def _markdown(r: dict, history: list[dict]) -> str:
         paper_generation_s = pp["episodes_per_design"] * paper.SECONDS_PER_EPISODE
         lines += [
             f"Measured: {cm['decisions_per_episode']:.1f} decisions per training episode; "
-            f"{cm['design_steps_per_s']:,.0f} decisions/s per design with {cm['measured_population']} designs per vmap "
+            f"{cm['steps_per_s']:,.0f} decisions/s with {cm['measured_population']} designs per vmap, "
+            f"{cm['design_steps_per_s']:,.0f} per design "
             f"(network width {cm['network']['width']}, {cm['network']['heads']} heads).",
             "",
             "| | this machine | paper (estimate) |",
             "|---|---|---|",
-            f"| one design: {pp['episodes_per_design']:,} episodes ({pp['decisions_per_design']:,.0f} decisions) | "
-            f"{duration_text(cm['seconds_per_design'])} | {duration_text(paper_generation_s)} |",
+            f"| one design: {pp['episodes_per_design']:,} episodes ({pp['decisions_per_design']:,.0f} decisions), "
+            f"{cm['side_by_side']} at a time | "
+            f"{duration_text(cm['design_latency_s'])} | {duration_text(paper_generation_s)} |",
             f"| one generation ({pp['population']} designs) | {duration_text(3600 * cm['hours_per_generation'])} | "
             f"{duration_text(paper_generation_s)} (all 120 in parallel, 240 threads) |",
             f"| one nested run ({pp['population']} x {pp['generations']}) | **{cm['hours_this_machine']:,.0f} h** | "
             f"**{paper.NESTED_HOURS:,.0f} h** |",
             f"| the same at the paper's episode length ({pp['paper_decisions_per_design']:,.0f} decisions/design) | "
             f"{cm['hours_this_machine_paper_decisions']:,.0f} h | {paper.NESTED_HOURS:,.0f} h |",
-            f"| co-design training (3M decisions), same rate | "
+            f"| co-design training (3M decisions), same decisions/s | "
             f"{duration_text(3600 * cm['codesign_training_hours_this_machine'])} "
             f"| {paper.CODESIGN_HOURS:.0f} h (whole study) |",
             f"| nested / co-design | {cm['nested_over_codesign']:,.0f}x | {cm['paper_nested_over_codesign']:.1f}x |",
