@@ -38,16 +38,17 @@ def use_devices(n: int) -> list:
     return devices[:n]
 
 
-def fitting_devices(limit: int, size: int) -> int:
-    """The largest device count up to ``limit`` that splits ``size`` evenly."""
-    return max(d for d in range(1, limit + 1) if size % d == 0)
+def divisor_at_most(n: int, cap: int) -> int:
+    """The largest divisor of ``n`` not above ``cap`` (1 at least): how many devices split a batch
+    of ``n`` evenly, or how long a chunk of ``n`` updates can be."""
+    return max(d for d in range(1, min(n, cap) + 1) if n % d == 0)
 
 
 def auto_devices(num_envs: int) -> int:
     """``--devices auto``: every accelerator, or on a CPU one host device per core (at most
     :data:`MAX_AUTO_CPU_DEVICES`); the largest such count that divides ``num_envs``."""
     _ask_cpu_devices(min(os.cpu_count() or 1, MAX_AUTO_CPU_DEVICES))
-    return fitting_devices(len(jax.devices()), num_envs)
+    return divisor_at_most(num_envs, len(jax.devices()))
 
 
 def parse_devices(text: str, num_envs: int) -> int:

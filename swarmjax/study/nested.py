@@ -42,7 +42,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec, SingleDeviceSharding
 
 from swarmjax.design import nsga2, quadcopter
-from swarmjax.devices import fitting_devices, use_devices
+from swarmjax.devices import divisor_at_most, use_devices
 from swarmjax.env.types import TALENT_NAMES, EnvParams
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path, write_json
@@ -640,7 +640,7 @@ def _stage_compare(cfg: NestedConfig, folder: Path, results: dict, *, log) -> di
         if steps is not None and steps < train.batch_size:
             study = dataclasses.replace(study, steps=train.batch_size)
             train = study.train_config("codesign")
-        study = dataclasses.replace(study, devices=fitting_devices(cfg.devices, train.num_envs))
+        study = dataclasses.replace(study, devices=divisor_at_most(train.num_envs, cfg.devices))
         log(f"  co-design, {name} budget: {train.num_updates * train.batch_size:,} decisions per seed")
         report = run_codesign(folder / name, study, log=lambda line, n=name: log(f"    [{n}] {line}"))
         out[name] = {

@@ -28,6 +28,7 @@ import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
 from swarmjax._compile import RUN_ONCE, cpu_tuned_jit
+from swarmjax.devices import divisor_at_most
 from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
@@ -105,14 +106,10 @@ def _pareto_model(path: str, mtime_ns: int) -> tuple[Any, Decoder]:
     return model, functools.partial(pareto.decode, model)
 
 
-def _divisor_at_most(n: int, cap: int) -> int:
-    return max(d for d in range(1, min(n, cap) + 1) if n % d == 0)
-
-
 def default_chunk(num_updates: int) -> int:
     """Updates per chunk: about 50 chunks per run (a live progress bar), a divisor of the run so
     every chunk has the same length (one compilation)."""
-    return _divisor_at_most(num_updates, max(1, num_updates // 50))
+    return divisor_at_most(num_updates, max(1, num_updates // 50))
 
 
 def over_seeds(fn: Callable[[TrainState], Any]) -> Callable[[TrainState], Any]:
