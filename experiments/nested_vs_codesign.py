@@ -27,12 +27,12 @@ def _pct(e: dict) -> str:
     return f"{100 * e['success_rate']:.1f} % {interval_percent(e)}"
 
 
-def paper_network_cost(sizes: list[int], decisions_per_episode: float, fitness_episodes: int) -> dict:
+def paper_network_cost(sizes: list[int], decisions_per_episode: float, fitness_episodes: int, devices: int) -> dict:
     """Throughput of the paper's network in one vmap, and the paper protocol's hours at its best rate."""
     from swarmjax.study import nested, nested_report
 
     paper = nested.NESTED_PRESETS["paper"]
-    programs = nested.population_programs(paper.train_config(), None, fitness_episodes)
+    programs = nested.population_programs(paper.train_config(), None, fitness_episodes, devices)
     rows = nested.measure_throughput(programs, sizes)
     fastest = max(rows, key=lambda r: r["steps_per_s"])
     return {
@@ -43,6 +43,7 @@ def paper_network_cost(sizes: list[int], decisions_per_episode: float, fitness_e
 
 
 def main() -> None:
+    from swarmjax.devices import parse_devices
     from swarmjax.study.nested import nested_preset, run_nested
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -53,10 +54,12 @@ def main() -> None:
     parser.add_argument("--generations", type=int)
     parser.add_argument("--steps", type=int, help="training decisions per design")
     parser.add_argument("--paper-network", help="also time the paper's network at these population sizes, e.g. 1,2,4")
+    parser.add_argument("--devices", default="auto", help="devices to split each population over (as swarmjax nested)")
     args = parser.parse_args()
 
     cfg = nested_preset(args.preset, optimizer=args.optimizer, population=args.population,
                         generations=args.generations, steps=args.steps)  # fmt: skip
+    cfg = cfg.replace(devices=parse_devices(args.devices, cfg.population))
     report = run_nested(args.out, cfg, compare=True)
     out = Path(args.out)
     lines = [
@@ -85,7 +88,7 @@ def main() -> None:
         ]
     if args.paper_network:
         sizes = [int(v) for v in args.paper_network.split(",")]
-        measured = paper_network_cost(sizes, cm["decisions_per_episode"], cfg.fitness_episodes)
+        measured = paper_network_cost(sizes, cm["decisions_per_episode"], cfg.fitness_episodes, cfg.devices)
         write_json(out / "paper_network_throughput.json", measured)
         pc, rows = measured["cost"], measured["rows"]
         lines += [
