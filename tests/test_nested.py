@@ -6,11 +6,6 @@ Every test shares one set of compiled population programs (4 lanes, a width-8 ne
 updates of 8 x 8 decisions per design), so the module compiles the population programs once."""
 
 import json
-import os
-import subprocess
-import sys
-import textwrap
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -24,6 +19,7 @@ from swarmjax.study import nested
 from swarmjax.study.stages import run_stages
 from swarmjax.train import config as train_config
 from swarmjax.train.run import load_run
+from two_devices import run_on_two_devices
 
 TINY = train_config.QUICK.replace(
     update_epochs=1, num_minibatches=2, width=8, moments=2, hops=1, heads=2, train_scenarios=30
@@ -115,10 +111,9 @@ def test_population_training_equals_training_one_design(tiny):
 
 
 def test_a_population_split_over_two_devices_trains_as_on_one():
-    script = textwrap.dedent(
-        f"""
-        import sys, json
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
+    out = run_on_two_devices(
+        """
+        import json
         import jax, numpy as np
         from test_nested import SMALL, TINY
         from swarmjax.study import nested
@@ -128,7 +123,7 @@ def test_a_population_split_over_two_devices_trains_as_on_one():
         cfg = nested.NestedConfig(**SMALL)
         env = training_env(cfg.train_config(), None)
         designs = nested.initial_designs(jax.random.PRNGKey(4), cfg.population)
-        out = {{}}
+        out = {}
         for devices in (1, 2):
             programs = nested.PopulationPrograms(cfg.train_config(), env, cfg.fitness_episodes, devices)
             result = nested.evaluate_population(programs, designs, jax.random.PRNGKey(3))
@@ -136,19 +131,16 @@ def test_a_population_split_over_two_devices_trains_as_on_one():
             # Lanes cut from a larger population, as the throughput stage cuts them: the first two
             # of four sit on one device, to be split again; a single lane runs on one device.
             rows = nested.measure_throughput(programs, (1, 2, 4), rounds=1, log=lambda s: None)
-            out[devices] = {{
+            out[devices] = {
                 "params": [np.asarray(x).tolist() for x in jax.tree.leaves(result.state.params)],
                 "success": [f["success_rate"] for f in result.fitness],
                 "devices": len(leaf.sharding.device_set),
                 "throughput_devices": [r["devices"] for r in rows],
-            }}
+            }
         print(json.dumps(out))
-        """
+        """,
+        timeout=600,
     )
-    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
-    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
     one, two = out["1"], out["2"]
     assert one["devices"] == 1 and two["devices"] == 2  # the lanes did live on both devices
     assert one["throughput_devices"] == [1, 1, 1] and two["throughput_devices"] == [1, 2, 2]

@@ -1,11 +1,10 @@
 """PPO: GAE against a plain-Python reference, one trace per train call, chunked = uninterrupted,
 checkpoint resume bit for bit, learning on the real simulator, and 2-device data parallelism."""
 
+import json
 import os
 import subprocess
 import sys
-import textwrap
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -18,6 +17,7 @@ from swarmjax.train.checkpoint import CheckpointStore
 from swarmjax.train.config import TrainConfig
 from swarmjax.train.ppo import gae, make_train, make_trainer
 from swarmjax.train.run import over_seeds
+from two_devices import run_on_two_devices
 
 # --------------------------------------------------------------------------- a toy environment
 
@@ -229,10 +229,9 @@ def test_one_program_trains_both_modes_and_a_fixed_design_as_a_fixed_only_traine
 
 
 def test_two_device_training(tmp_path):
-    script = textwrap.dedent(
+    out = run_on_two_devices(
         f"""
-        import sys, json
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        import json
         import jax, numpy as np
         from test_ppo import TINY, ToyEnv, stand_in_decode
         from swarmjax.train.run import train_run
@@ -243,14 +242,9 @@ def test_two_device_training(tmp_path):
         rows = [json.loads(l) for l in open({str(tmp_path / "run" / "metrics.jsonl")!r})]
         first = np.mean([r["success"] for r in rows[:4]]); last = np.mean([r["success"] for r in rows[-4:]])
         print(json.dumps({{"first": first, "last": last, "rows": len(rows)}}))
-        """
+        """,
+        timeout=300,
     )
-    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
-    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    import json
-
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["rows"] == 2 * 30
     assert out["last"] > out["first"] + 0.05  # measured: 0.52 -> 0.61
 
@@ -258,10 +252,9 @@ def test_two_device_training(tmp_path):
 def test_two_device_training_with_the_real_simulator(tmp_path):
     # The simulator's batched tick loop mixes per-device keys with constants made inside the mapped
     # function; shard_map's replication check rejected that once, which the toy env cannot show.
-    script = textwrap.dedent(
+    out = run_on_two_devices(
         f"""
-        import sys, json
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        import json
         import jax, numpy as np
         from test_ppo import TINY
         from swarmjax.train.run import train_run
@@ -270,14 +263,9 @@ def test_two_device_training_with_the_real_simulator(tmp_path):
         rows = [json.loads(l) for l in open({str(tmp_path / "run" / "metrics.jsonl")!r})]
         episodes = sum(r["episodes"] for r in rows)
         print(json.dumps({{"rows": len(rows), "range_m": learned["range_m"], "episodes": episodes}}))
-        """
+        """,
+        timeout=600,
     )
-    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
-    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    import json
-
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["rows"] == 2 and out["episodes"] > 0
     assert 1_000.0 < out["range_m"] < 60_000.0  # a decoded Pareto talent, finite
 
