@@ -22,11 +22,13 @@ def main() -> None:
     args = parser.parse_args()
     try:
         from stable_baselines3 import PPO
+        from stable_baselines3.common.logger import Logger
     except ImportError:
         raise SystemExit("error: this example needs `pip install torch==2.13.0 stable-baselines3`") from None
 
     env = SwarmGymEnv()
     model = PPO("MultiInputPolicy", env, n_steps=256, batch_size=64, learning_rate=1e-3, verbose=0, seed=0)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # else SB3 leaves an empty SB3-<time> directory in /tmp
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.steps)
     elapsed = time.perf_counter() - t0

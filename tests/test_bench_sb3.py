@@ -27,3 +27,15 @@ def test_torch_gcapcn_matches_the_flax_encoder_with_the_same_weights():
         got = torch_net(torch.from_numpy(x), torch.from_numpy(adj), torch.from_numpy(mask.astype(np.float32))).numpy()
     want = np.asarray(flax_net.apply({"params": params}, x, adj, mask))
     np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
+
+
+def test_sb3_timing_leaves_no_log_directories(tmp_path, monkeypatch):
+    import tempfile
+
+    from swarmjax.bench.train import _sb3_timer
+    from swarmjax.train.config import preset
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3 puts a logger's default folder
+    timer, _ = _sb3_timer(preset("quick"), steps=64, network="mlp")
+    assert timer() > 0
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith("SB3-")] == []

@@ -109,6 +109,7 @@ def _sb3_timer(config, steps: int, network: str) -> tuple[Callable[[], float] | 
     except ImportError as err:
         return None, f"the Gymnasium adapter is not available: {err}"
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
 
     n_steps = min(steps, 2048)
     if network == "gcapcn":
@@ -129,6 +130,8 @@ def _sb3_timer(config, steps: int, network: str) -> tuple[Callable[[], float] | 
         kwargs = {"batch_size": 64}
         note = "SB3 PPO, default MultiInputPolicy (64-64 MLP), 10 epochs, one env (the Gymnasium adapter)"
     model = PPO("MultiInputPolicy", SwarmGymEnv(), n_steps=n_steps, verbose=0, device="cpu", **kwargs)
+    # Without a logger of its own, every learn() call makes SB3 create an empty SB3-<time> directory in /tmp.
+    model.set_logger(Logger(folder=None, output_formats=[]))
     model.learn(total_timesteps=64)  # builds everything once
 
     def once() -> float:
