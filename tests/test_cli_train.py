@@ -20,7 +20,7 @@ from swarmjax.errors import SwarmjaxError
 from swarmjax.scenario.banks import scenario_bank
 from swarmjax.train import config as train_config
 from swarmjax.train import progress
-from swarmjax.devices import auto_devices
+from swarmjax.devices import auto_devices, use_devices
 from swarmjax.train.checkpoint import CheckpointStore
 from swarmjax.train.run import build_env, load_policy, training_env
 
@@ -117,6 +117,25 @@ def test_bad_input_is_one_error_line(runs, tmp_path, capsys):
     assert len(errors) == 10 and all(line.startswith("error: ") for line in errors)
     assert "does not exist" in errors[8] and "(pareto_model)" in errors[9]
     assert not any((tmp_path / name).exists() for name in ("d", "s", "b", "g", "p"))
+
+
+def test_process_flags_are_checked_before_any_process_joins(tmp_path, capsys):
+    cases = (
+        ["--num-processes", "2"],
+        ["--coordinator", "host0"],
+        ["--coordinator", "host0:1234", "--num-processes", "2"],
+        ["--coordinator", "host0:1234", "--num-processes", "2", "--process-id", "2"],
+        ["--coordinator", "auto", "--process-id", "0"],
+    )
+    for flags in cases:
+        assert main(["train", "--mode", "codesign", *flags, "--out", str(tmp_path / "r")]) == 2
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert len(errors) == len(cases) and all(line.startswith("error: ") for line in errors)
+    assert not (tmp_path / "r").exists()
+    with pytest.raises(SwarmjaxError, match="does not split over 2 processes"):
+        use_devices(3, processes=2)
+    with pytest.raises(SwarmjaxError, match="trains on all of them"):
+        use_devices(2, processes=2)  # this one process stands for two, with one device between them
 
 
 @pytest.mark.parametrize("command", [["train", "--mode", "fixed"], ["codesign"]])

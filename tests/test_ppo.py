@@ -17,7 +17,7 @@ from swarmjax.train.checkpoint import CheckpointStore
 from swarmjax.train.config import TrainConfig
 from swarmjax.train.ppo import gae, make_train, make_trainer
 from swarmjax.train.run import over_seeds
-from two_devices import run_on_two_devices
+from two_devices import run_in_two_processes, run_on_two_devices
 
 # --------------------------------------------------------------------------- a toy environment
 
@@ -247,6 +247,47 @@ def test_two_device_training(tmp_path):
     )
     assert out["rows"] == 2 * 30
     assert out["last"] > out["first"] + 0.05  # measured: 0.52 -> 0.61
+
+
+def test_two_processes_train_the_run_one_process_with_two_devices_trains(tmp_path):
+    # Each run is interrupted after its first chunk (the newest checkpoint removed) and resumed: in
+    # two processes the checkpoint holds each one's environments, and each must read its own back.
+    body = """
+        import json, os, shutil
+        import jax
+        from jax.experimental import multihost_utils
+        from test_ppo import TINY, ToyEnv, stand_in_decode
+        from swarmjax.train.run import train_run
+        run = sys.argv[1]
+        kw = dict(seeds=2, devices=2, progress=False, env=ToyEnv(), talents={"decode": stand_in_decode},
+                  chunk=2, checkpoint_every_s=0)
+        config = TINY.replace(total_steps=TINY.batch_size * 4)
+        first = train_run(run, config, **kw)
+        if jax.process_index() == 0:
+            shutil.copytree(f"{run}/checkpoints/4", f"{run}/uninterrupted/4")
+            shutil.rmtree(f"{run}/checkpoints/4")
+            os.remove(f"{run}/talents.json")
+        multihost_utils.sync_global_devices("interrupted")
+        again = train_run(run, config, resume=True, **kw)
+        print(json.dumps({"first": first, "again": again, "devices": len(jax.local_devices())}))
+        """
+    two, one = tmp_path / "two_processes", tmp_path / "one_process"
+    by_process = run_in_two_processes(body.replace("sys.argv[1]", repr(str(two))), timeout=300)
+    alone = run_on_two_devices(body.replace("sys.argv[1]", repr(str(one))), timeout=300)
+    assert [out.pop("devices") for out in by_process] == [1, 1] and alone.pop("devices") == 2
+    assert by_process[0] == by_process[1] == alone
+    assert alone["again"] == alone["first"]
+    # Process 0 alone writes the run's files: the same rows as the one-process run, once.
+    assert (two / "metrics.csv").read_text() == (one / "metrics.csv").read_text()
+    assert len((two / "metrics.jsonl").read_text().splitlines()) == 4 * 2
+    # Both checkpoints load in this one-device process, as `swarmjax evaluate` loads them.
+    resumed, uninterrupted, reference = (
+        jax.tree.leaves(CheckpointStore(d).restore_params())
+        for d in (two / "checkpoints", two / "uninterrupted", one / "checkpoints")
+    )
+    for a, b, c in zip(resumed, uninterrupted, reference):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a, c)
 
 
 def test_two_device_training_with_the_real_simulator(tmp_path):

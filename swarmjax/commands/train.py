@@ -2,7 +2,11 @@
 
     swarmjax train --mode codesign|fixed [--map MAP.npz] [--pareto MODEL.npz] [--preset quick|paper] [--steps N]
                    [--train-scenarios S] [--seeds K] [--devices N|auto] [--set FIELD=VALUE ...]
-                   --out RUN [--resume]
+                   [--coordinator HOST:PORT|auto --num-processes P --process-id I] --out RUN [--resume]
+
+Several processes (one per host, say) train one run together: start the same command in each,
+with the same ``--coordinator`` (process 0's address) and ``--out`` (a directory they share);
+``--devices`` then counts the devices of all of them.
 """
 
 from __future__ import annotations
@@ -35,6 +39,15 @@ def register(sub) -> None:
         help="shard the environment batch over N devices (auto: every accelerator, or one host device per CPU core)",
     )
     p.add_argument(
+        "--coordinator", metavar="HOST:PORT|auto",
+        help="train together with other processes (hosts) through jax.distributed: process 0's address, "
+        "the same in every process (auto: read it from the cluster, e.g. SLURM)",
+    )
+    p.add_argument("--num-processes", type=int, metavar="P", help="processes in the run (with --coordinator HOST:PORT)")
+    p.add_argument(
+        "--process-id", type=int, metavar="I", help="this process's rank, 0..P-1 (with --coordinator HOST:PORT)"
+    )
+    p.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="FIELD=VALUE",
         help="any other TrainConfig field (repeatable), e.g. --set lr=5e-4 --set greedy_prior=6",
     )
@@ -48,7 +61,9 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarmjax.devices import parse_devices
+    import jax
+
+    from swarmjax.devices import join_processes, parse_devices
     from swarmjax.errors import SwarmjaxError
     from swarmjax.train.config import parse_overrides, preset
     from swarmjax.train.run import train_run
@@ -62,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     if args.train_scenarios is not None:
         overrides["train_scenarios"] = args.train_scenarios
     config = preset(args.preset, **overrides)
-    devices = parse_devices(args.devices, config.num_envs)
+    processes = join_processes(args.coordinator, args.num_processes, args.process_id)
+    devices = parse_devices(args.devices, config.num_envs, processes)
     talents = train_run(
         args.out,
         config,
@@ -75,5 +91,6 @@ def run(args: argparse.Namespace) -> int:
         checkpoint_every_s=args.checkpoint_every,
         progress=not args.no_progress,
     )
-    sys.stdout.write(json.dumps(talents) + "\n")
+    if jax.process_index() == 0:
+        sys.stdout.write(json.dumps(talents) + "\n")
     return 0

@@ -49,11 +49,16 @@ class CheckpointStore:
         """Checkpoint ``step`` (default: the newest) as a pytree shaped like ``like``.
 
         Args:
-            like: a pytree of arrays or ``jax.ShapeDtypeStruct`` (e.g. from ``jax.eval_shape``).
+            like: a pytree of arrays or ``jax.ShapeDtypeStruct`` (e.g. from ``jax.eval_shape``);
+                in a run of several processes, with the shardings to restore to.
         """
         step = self.latest_step() if step is None else step
         if step is None:
             raise SwarmjaxError(f"no checkpoint in {self.directory}; start the run without --resume")
+        if jax.process_count() > 1:
+            # The state spans the processes: each reads its own shards back, laid out as ``like``
+            # (the abstract state of the program that continues the run) says.
+            return self._manager.restore(step, args=ocp.args.StandardRestore(like))
         return self._restore_here(step, like)
 
     def restore_params(self, step: int | None = None) -> Any:

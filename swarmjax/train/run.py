@@ -25,6 +25,7 @@ from typing import Any, Callable
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.experimental import multihost_utils
 from jax.sharding import Mesh, PartitionSpec
 
 from swarmjax._compile import RUN_ONCE, cpu_tuned_jit
@@ -149,6 +150,11 @@ class Compiled:
             raise SwarmjaxError(
                 f"--devices {devices} but JAX sees {len(available)} device(s); on CPU set "
                 f"XLA_FLAGS=--xla_force_host_platform_device_count={devices}"
+            )
+        if jax.process_count() > 1 and devices != len(available):
+            raise SwarmjaxError(
+                f"a run of {jax.process_count()} processes trains on all their {len(available)} devices, "
+                f"not {devices}"
             )
         if config.num_envs % devices:
             raise SwarmjaxError(f"num_envs ({config.num_envs}) must be divisible by --devices ({devices})")
@@ -308,7 +314,11 @@ def train_run(
     elif store_dir.exists() and any(store_dir.iterdir()):
         raise SwarmjaxError(f"{str(run)!r} already holds a run; pass --resume to continue it or choose another --out")
     talents = talent_space(config, pareto_model) if talents is None else talents  # a bad model fails before any write
-    write_json(run / "config.json", meta)
+    # In a run of several processes every process trains and checkpoints its share, and process 0
+    # alone writes the run's files (the run directory is shared, as orbax needs it to be).
+    primary = jax.process_index() == 0
+    if primary:
+        write_json(run / "config.json", meta)
 
     env = training_env(config, map_path) if env is None else env
     compiled = compiled_for(config, env, seeds, devices, chunk, talents.get("decode"))
@@ -321,15 +331,16 @@ def train_run(
         state, done = compiled.start(seed, **start), 0
     else:
         state = store.restore(compiled.abstract_state(seed, **start), done)
-    log = MetricsLog(run, keep_up_to=done)
-    bar = ProgressBar(config.num_updates, done, codesign=config.codesign, disable=not progress)
+    log = MetricsLog(run, keep_up_to=done) if primary else None
+    bar = ProgressBar(config.num_updates, done, codesign=config.codesign, disable=not (progress and primary))
     last_save = time.monotonic()
     try:
         while done < config.num_updates:
             state, metrics = compiled.chunk(state)
             rows = metric_rows(jax.device_get(metrics), done, config.batch_size)
             done += chunk
-            log.append(rows)
+            if log is not None:
+                log.append(rows)
             bar.update(rows)
             if time.monotonic() - last_save >= checkpoint_every_s or done >= config.num_updates:
                 store.save(done, state)
@@ -341,8 +352,11 @@ def train_run(
 
 
 def _finish(run: Path, trainer: Trainer, state: TrainState, seeds: int, config: TrainConfig) -> dict:
+    per_seed = np.asarray(jax.vmap(trainer.talents_of)(state))  # every process: the state spans them all
+    if jax.process_index() != 0:
+        multihost_utils.sync_global_devices("talents.json written")
+        return json.loads((run / "talents.json").read_text())
     rows = read_rows(run / "metrics.jsonl")
-    per_seed = np.asarray(jax.vmap(trainer.talents_of)(state))
     chosen = best_seed(rows, seeds)
     result = {name: float(per_seed[chosen, i]) for i, name in enumerate(TALENT_NAMES)}
     result.update(
@@ -353,6 +367,8 @@ def _finish(run: Path, trainer: Trainer, state: TrainState, seeds: int, config: 
     write_json(run / "talents.json", result)
     title = f"{config.mode}: {config.num_updates * config.batch_size:,} steps per seed"
     plot_curves(rows, run / "curves.png", title=title)
+    if jax.process_count() > 1:
+        multihost_utils.sync_global_devices("talents.json written")
     return result
 
 
