@@ -33,6 +33,7 @@ import jax
 import jax.numpy as jnp
 import optax
 from flax import struct
+from jax.flatten_util import ravel_pytree
 
 from swarmjax.env.types import EnvParams, Observation
 from swarmjax.policy import (
@@ -384,7 +385,10 @@ def make_trainer(
         params, opt_state = carry
         grads, stats = jax.grad(loss_fn, has_aux=True)(params, batch, teacher_weight)
         if axis_name is not None:
-            grads = jax.lax.pmean(grads, axis_name)
+            # One all-reduce of every gradient laid end to end, not one per parameter array: between
+            # processes each collective is a round trip, and there are ~40 arrays (same means).
+            flat, unflatten = ravel_pytree(grads)
+            grads = unflatten(jax.lax.pmean(flat, axis_name))
         updates, opt_state = optimizer.update(grads, opt_state, params)
         return (optax.apply_updates(params, updates), opt_state), stats
 
