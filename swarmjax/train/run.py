@@ -29,7 +29,7 @@ from jax.experimental import multihost_utils
 from jax.sharding import Mesh, PartitionSpec
 
 from swarmjax._compile import RUN_ONCE, cpu_tuned_jit
-from swarmjax.devices import divisor_at_most
+from swarmjax.devices import divisor_at_most, use_devices
 from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
@@ -145,17 +145,7 @@ class Compiled:
     """
 
     def __init__(self, config: TrainConfig, env: Any, seeds: int, devices: int, chunk: int, decode: Decoder | None):
-        available = jax.devices()
-        if devices > len(available):
-            raise SwarmjaxError(
-                f"--devices {devices} but JAX sees {len(available)} device(s); on CPU set "
-                f"XLA_FLAGS=--xla_force_host_platform_device_count={devices}"
-            )
-        if jax.process_count() > 1 and devices != len(available):
-            raise SwarmjaxError(
-                f"a run of {jax.process_count()} processes trains on all their {len(available)} devices, "
-                f"not {devices}"
-            )
+        available = use_devices(devices, jax.process_count())
         if config.num_envs % devices:
             raise SwarmjaxError(f"num_envs ({config.num_envs}) must be divisible by --devices ({devices})")
         self.seeds = seeds
@@ -169,7 +159,7 @@ class Compiled:
         self.trainer = make_trainer(
             config, env, decode=decode, num_envs=config.num_envs // devices, axis_name=DATA_AXIS
         )
-        mesh = Mesh(np.asarray(available[:devices]), (DATA_AXIS,))
+        mesh = Mesh(np.asarray(available), (DATA_AXIS,))
         replicated = PartitionSpec()
         # Environments are split over devices (axis 1, after seeds); the rest is replicated.
         envs = PartitionSpec(None, DATA_AXIS)
