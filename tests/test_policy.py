@@ -25,6 +25,7 @@ from swarmjax.policy import (
 )
 from swarmjax.policy.attention import AttentionDecoder, _Kernel
 from swarmjax.policy.dense import Dense, dot_general
+from swarmjax.policy.gcapcn import _Capsules
 
 U, G, B, A = 3, 2, 5, 4
 E = 6  # batch of observations
@@ -172,6 +173,34 @@ def test_gcapcn_is_permutation_equivariant(normalized):
     junk = jnp.where(mask[:, None], x, 123.0)
     np.testing.assert_allclose(apply(params, junk, adj + (~mask)[:, None], mask), out, rtol=1e-5, atol=1e-5)
     assert bool((out[~mask] == 0).all())
+
+
+@pytest.mark.parametrize("moments, hops, layers", [(3, 2, 2), (2, 1, 1), (1, 0, 1)])
+def test_gcapcn_is_the_plain_capsule_model(moments, hops, layers):
+    from swarmjax.policy.gcapcn import laplacian
+
+    obs = random_obs(jax.random.PRNGKey(8), batch=(3,))
+    x, adj, mask = obs.buildings, obs.bld_adj, obs.bld_mask
+    width = 8
+    enc = GCAPCN(width=width, moments=moments, hops=hops, layers=layers)
+    params = enc.init(jax.random.PRNGKey(9), x, adj, mask)["params"]
+    got = np.asarray(enc.apply({"params": params}, x, adj, mask))
+    # The paper's layer, in float64: every capsule L^k F^p, concatenated p-major, through one Dense.
+    w = jax.tree.map(lambda a: np.asarray(a, np.float64), params)
+    keep = np.asarray(mask, np.float64)[..., None]
+    lap = np.asarray(laplacian(adj, mask), np.float64)
+    f0 = (np.asarray(x, np.float64) @ w["embed"]["kernel"] + w["embed"]["bias"]) * keep
+    f = f0
+    for layer in range(layers):
+        capsules = [np.linalg.matrix_power(lap, k) @ f**p for p in range(1, moments + 1) for k in range(hops + 1)]
+        dense = w[f"capsule_{layer}"]
+        f = np.tanh(np.concatenate(capsules, -1) @ dense["kernel"] + dense["bias"]) * keep
+    want = (f @ w["out"]["kernel"] + w["out"]["bias"] + f0) * keep
+    np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
+    # The layer's weights are what nn.Dense over the concatenation would have started from.
+    plain = nn.Dense(width).init(jax.random.PRNGKey(3), jnp.zeros((moments * (hops + 1) * width,)))["params"]
+    mine = _Capsules(width, moments, hops).init(jax.random.PRNGKey(3), jnp.zeros((4, width)), jnp.zeros((4, 4)))
+    jax.tree.map(np.testing.assert_array_equal, mine["params"], plain)
 
 
 def test_normalized_laplacian_is_the_degree_scaled_one_with_spectrum_in_0_2():

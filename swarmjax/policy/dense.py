@@ -23,12 +23,13 @@ import jax.numpy as jnp
 
 
 @jax.custom_vjp
-def _project(x: jnp.ndarray, kernel: jnp.ndarray) -> jnp.ndarray:
+def project(x: jnp.ndarray, kernel: jnp.ndarray) -> jnp.ndarray:
+    """``x @ kernel`` (``f32[..., i] x f32[i, o]``) whose weight gradient is computed as ``x^T dy``."""
     return x @ kernel
 
 
 def _project_fwd(x: jnp.ndarray, kernel: jnp.ndarray) -> tuple[jnp.ndarray, tuple[jnp.ndarray, jnp.ndarray]]:
-    return _project(x, kernel), (x, kernel)
+    return project(x, kernel), (x, kernel)
 
 
 def _project_bwd(saved: tuple[jnp.ndarray, jnp.ndarray], dy: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
@@ -36,7 +37,7 @@ def _project_bwd(saved: tuple[jnp.ndarray, jnp.ndarray], dy: jnp.ndarray) -> tup
     return dy @ kernel.T, jnp.einsum("...i,...o->io", x, dy)
 
 
-_project.defvjp(_project_fwd, _project_bwd)
+project.defvjp(_project_fwd, _project_bwd)
 
 
 def dot_general(lhs, rhs, dimension_numbers, precision=None, preferred_element_type=None):
@@ -48,7 +49,7 @@ def dot_general(lhs, rhs, dimension_numbers, precision=None, preferred_element_t
         or preferred_element_type is not None
     ):
         return jax.lax.dot_general(lhs, rhs, dimension_numbers, precision, preferred_element_type)
-    return _project(lhs, rhs)
+    return project(lhs, rhs)
 
 
 #: ``nn.Dense`` computing with :func:`dot_general`: same parameters, same function.

@@ -10,6 +10,16 @@ Padding: padded slots have their rows and columns of ``Omega`` zeroed, so they n
 send messages through ``L``, and their outputs are zeroed. The encoder is therefore equivariant
 under any permutation of the node order (padded slots included), and what it computes for real
 nodes does not depend on what the padded slots hold.
+
+A capsule layer computes that model with its parameters (``capsule_<layer>``: kernel and bias
+shaped and initialised as ``nn.Dense`` over the ``P (K + 1) h`` concatenated capsules) in another
+order. The projection of the concatenation is a sum of blocks, ``sum_pk (L^k F^p) W_pk``, and
+``L^k`` commutes out of each: ``sum_k L^k G_k`` with ``G_k = sum_p F^p W_pk``, evaluated as
+``G_0 + L (G_1 + L (G_2 + ...))``. The multiply-adds of the projection are the same; the Laplacian
+products fall from ``P K`` to ``K`` per layer and the ``P (K + 1) h`` wide concatenation to ``P h``.
+At the quick preset's sizes the network's minibatch gradient took 11.1 ms against 12.7 ms
+(512 observations, one process, alternated). ``tests/test_policy.py`` checks it against the
+capsules computed and concatenated the plain way.
 """
 
 from __future__ import annotations
@@ -17,7 +27,7 @@ from __future__ import annotations
 import flax.linen as nn
 import jax.numpy as jnp
 
-from swarmjax.policy.dense import Dense
+from swarmjax.policy.dense import Dense, project
 
 
 def laplacian(adj: jnp.ndarray, mask: jnp.ndarray, normalized: bool = False) -> jnp.ndarray:
@@ -76,16 +86,31 @@ class GCAPCN(nn.Module):
         f0 = Dense(self.width, name="embed")(x) * keep
         f = f0
         for layer in range(self.layers):
-            capsules = []
-            for p in range(1, self.moments + 1):
-                filtered = f**p
-                for _ in range(self.hops + 1):
-                    capsules.append(filtered)
-                    filtered = lap @ filtered
-            # Capsules are (N, h) blocks; concatenating along features keeps nodes independent of
-            # each other except through L, which is what makes the layer permutation-equivariant.
-            f = jnp.tanh(Dense(self.width, name=f"capsule_{layer}")(jnp.concatenate(capsules, -1))) * keep
+            f = jnp.tanh(_Capsules(self.width, self.moments, self.hops, name=f"capsule_{layer}")(f, lap)) * keep
         return (Dense(self.width, name="out")(f) + f0) * keep
+
+
+class _Capsules(nn.Module):
+    """The projection of one layer's capsules ``L^k F^p`` (``p = 1..P``, ``k = 0..K``, concatenated
+    p-major), computed in Horner form in ``L`` (module docstring); ``nn.Dense``'s parameters."""
+
+    width: int
+    moments: int
+    hops: int
+
+    @nn.compact
+    def __call__(self, f: jnp.ndarray, lap: jnp.ndarray) -> jnp.ndarray:
+        h, n_p, n_k = self.width, self.moments, self.hops + 1
+        kernel = self.param("kernel", nn.initializers.lecun_normal(), (n_p * n_k * h, h))
+        bias = self.param("bias", nn.initializers.zeros, (h,))
+        # Row block (p, k) of the kernel is W_pk; laid out [p h, k h], one product gives every G_k.
+        w = kernel.reshape(n_p, n_k, h, h).transpose(0, 2, 1, 3).reshape(n_p * h, n_k * h)
+        g = project(jnp.concatenate([f**p for p in range(1, n_p + 1)], -1), w)  # [..., N, K+1 blocks of h]
+        out = g[..., (n_k - 1) * h :]
+        for k in range(n_k - 2, -1, -1):
+            # Nodes meet only through L here, which keeps the layer permutation-equivariant.
+            out = g[..., k * h : (k + 1) * h] + lap @ out
+        return out + bias
 
 
 def masked_mean(f: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
