@@ -110,8 +110,10 @@ def test_population_training_equals_training_one_design(tiny):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b[lane]), rtol=1e-4, atol=1e-5)
 
 
-def test_a_population_split_over_two_devices_trains_as_on_one():
-    out = run_on_two_devices(
+def test_a_population_split_over_two_devices_trains_as_on_one(tiny):
+    # Two host devices need a process of their own; the one-device reference is this process's
+    # programs, which the module compiles anyway (compiling both in the child doubled its time).
+    two = run_on_two_devices(
         """
         import json
         import jax, numpy as np
@@ -122,31 +124,27 @@ def test_a_population_split_over_two_devices_trains_as_on_one():
         train_config.PRESETS["quick"] = TINY
         cfg = nested.NestedConfig(**SMALL)
         env = training_env(cfg.train_config(), None)
+        programs = nested.PopulationPrograms(cfg.train_config(), env, cfg.fitness_episodes, 2)
         designs = nested.initial_designs(jax.random.PRNGKey(4), cfg.population)
-        out = {}
-        for devices in (1, 2):
-            programs = nested.PopulationPrograms(cfg.train_config(), env, cfg.fitness_episodes, devices)
-            result = nested.evaluate_population(programs, designs, jax.random.PRNGKey(3))
-            leaf = jax.tree.leaves(result.state.params)[0]
-            # Lanes cut from a larger population, as the throughput stage cuts them: the first two
-            # of four sit on one device, to be split again; a single lane runs on one device.
-            rows = nested.measure_throughput(programs, (1, 2, 4), rounds=1, log=lambda s: None)
-            out[devices] = {
-                "params": [np.asarray(x).tolist() for x in jax.tree.leaves(result.state.params)],
-                "success": [f["success_rate"] for f in result.fitness],
-                "devices": len(leaf.sharding.device_set),
-                "throughput_devices": [r["devices"] for r in rows],
-            }
-        print(json.dumps(out))
+        result = nested.evaluate_population(programs, designs, jax.random.PRNGKey(3))
+        # Lanes cut from a larger population, as the throughput stage cuts them: the first two
+        # of four sit on one device, to be split again; a single lane runs on one device.
+        rows = nested.measure_throughput(programs, (1, 2, 4), rounds=1, log=lambda s: None)
+        print(json.dumps({
+            "params": [np.asarray(x).tolist() for x in jax.tree.leaves(result.state.params)],
+            "success": [f["success_rate"] for f in result.fitness],
+            "devices": len(jax.tree.leaves(result.state.params)[0].sharding.device_set),
+            "throughput_devices": [r["devices"] for r in rows],
+        }))
         """,
         timeout=600,
     )
-    one, two = out["1"], out["2"]
-    assert one["devices"] == 1 and two["devices"] == 2  # the lanes did live on both devices
-    assert one["throughput_devices"] == [1, 1, 1] and two["throughput_devices"] == [1, 2, 2]
-    for a, b in zip(one["params"], two["params"]):
+    designs = nested.initial_designs(jax.random.PRNGKey(4), tiny.population)
+    one = nested.evaluate_population(nested._programs(tiny), designs, jax.random.PRNGKey(3))
+    assert two["devices"] == 2 and two["throughput_devices"] == [1, 2, 2]  # the lanes did live on both devices
+    for a, b in zip(jax.tree.leaves(one.state.params), two["params"]):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-4, atol=1e-5)
-    assert one["success"] == pytest.approx(two["success"], abs=1e-6)
+    assert [f["success_rate"] for f in one.fitness] == pytest.approx(two["success"], abs=1e-6)
 
 
 def test_infeasible_designs_are_masked_and_lose(tiny):
