@@ -12,9 +12,3 @@ _cache = os.environ.setdefault("SWARMJAX_CACHE_DIR", os.path.join(tempfile.gette
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", _cache)
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
-# XLA:CPU's LLVM back end unoptimised: compiling is most of this suite's time, and -O0 cut a
-# training program's compilation by a fifth to a third. Floats may round differently than at
-# -O2; no test holds numbers from an -O2 run, and children inherit the flag
-# (two_devices.host_devices_env), so like is compared with like.
-if "--xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()

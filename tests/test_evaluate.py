@@ -113,8 +113,7 @@ def test_policies_tested_together_meet_what_each_meets_alone(setup):
     want = trajectory(env, scenario, np.asarray(orders).reshape(-1, 4), state)
     got = together["greedy"]["replay"]
     assert got.routes == want.routes and got.decisions == want.decisions == len(orders) > 0
-    # Two programs (the batched evaluation, one jitted step) may round the clock differently.
-    assert got.success == want.success and got.time_s == pytest.approx(want.time_s, rel=1e-6)
+    assert (got.success, got.time_s) == (want.success, want.time_s)
     np.testing.assert_array_equal(got.dead, want.dead)
     with pytest.raises(SwarmjaxError, match="to replay"):
         evaluate_entrants(env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1), replay={"greedy": (2, 0)})

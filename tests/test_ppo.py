@@ -2,6 +2,7 @@
 checkpoint resume bit for bit, learning on the real simulator, and 2-device data parallelism."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -16,7 +17,7 @@ from swarmjax.train.checkpoint import CheckpointStore
 from swarmjax.train.config import TrainConfig
 from swarmjax.train.ppo import gae, make_train, make_trainer
 from swarmjax.train.run import over_seeds
-from two_devices import host_devices_env, run_in_two_processes, run_on_two_devices
+from two_devices import run_in_two_processes, run_on_two_devices
 
 # --------------------------------------------------------------------------- a toy environment
 
@@ -311,7 +312,7 @@ def test_two_device_training_with_the_real_simulator(tmp_path):
 
     # The run's checkpoints were written from two host devices; a plain one-device process (what
     # `swarmjax evaluate RUN` is) must load them. Orbax alone refused: "Topology mismatch".
-    one_device = host_devices_env(1)
+    one_device = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | {"JAX_PLATFORMS": "cpu"}
     evaluate = [sys.executable, "-m", "swarmjax.cli", "evaluate", str(tmp_path / "run"), "--episodes", "4", "--json"]
     proc = subprocess.run(evaluate, env=one_device, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 TESTS = Path(__file__).parent
-DEVICE_COUNT_FLAG = "--xla_force_host_platform_device_count"
 
 
 def _script(body: str, prologue: str = "") -> list[str]:
@@ -28,19 +27,10 @@ def _result(proc: subprocess.CompletedProcess) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def host_devices_env(count: int) -> dict[str, str]:
-    """This process's environment for a child with ``count`` host CPU devices; the rest of
-    ``XLA_FLAGS`` (the suite's compiler settings, ``conftest.py``) carries over."""
-    flags = [f for f in os.environ.get("XLA_FLAGS", "").split() if not f.startswith(DEVICE_COUNT_FLAG)]
-    if count > 1:
-        flags.append(f"{DEVICE_COUNT_FLAG}={count}")
-    return {**os.environ, "XLA_FLAGS": " ".join(flags), "JAX_PLATFORMS": "cpu"}
-
-
 def run_on_two_devices(body: str, timeout: int) -> dict:
     """Run ``body`` (dedented; the test modules importable) with two host devices and return the
     JSON object that its last line of output prints."""
-    env = host_devices_env(2)
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
     return _result(subprocess.run(_script(body), env=env, capture_output=True, text=True, timeout=timeout))
 
 
@@ -51,7 +41,7 @@ def run_in_two_processes(body: str, timeout: int) -> list[dict]:
     with socket.socket() as s:  # a free port for the coordinator (process 0)
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    env = host_devices_env(1)
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | {"JAX_PLATFORMS": "cpu"}
     # Output goes to files, not pipes: the loop below reads nothing until both have ended.
     logs = [(tempfile.TemporaryFile("w+"), tempfile.TemporaryFile("w+")) for _ in range(2)]
     join = "from swarmjax.devices import join_processes\njoin_processes('127.0.0.1:{port}', 2, {rank})\n"
