@@ -140,7 +140,10 @@ def test_a_population_split_over_two_devices_trains_as_on_one(tiny):
         timeout=600,
     )
     designs = nested.initial_designs(jax.random.PRNGKey(4), tiny.population)
-    one = nested.evaluate_population(nested._programs(tiny), designs, jax.random.PRNGKey(3))
+    programs = nested._programs(tiny)
+    one = nested.evaluate_population(programs, designs, jax.random.PRNGKey(3))
+    assert len(jax.tree.leaves(one.state.params)[0].sharding.device_set) == 1
+    assert [programs.lane_devices(p) for p in (1, 2, 4)] == [1, 1, 1]  # what the throughput rows report
     assert two["devices"] == 2 and two["throughput_devices"] == [1, 2, 2]  # the lanes did live on both devices
     for a, b in zip(jax.tree.leaves(one.state.params), two["params"]):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-4, atol=1e-5)
