@@ -1,5 +1,6 @@
 """The experiment scripts: the ablation sweep's ``--set`` overrides (typed, checked) and clear refusals."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -76,6 +77,26 @@ def test_learned_vs_greedy_refuses_bad_input_with_one_line_and_writes_nothing(tm
         [sys.executable, str(EXPERIMENTS / "learned_vs_greedy.py"), str(tmp_path / "no-run"), *args, "--out", str(out)],
         capture_output=True, text=True,
     )
+    assert proc.returncode == 2
+    [line] = proc.stderr.strip().splitlines()
+    assert line.startswith("error: ") and message in line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("is_run, args, message", [
+    (True, ["--episodes", "0"], "error: --episodes must be at least 1"),
+    (True, ["--seed-index", "3"], "error: --seed-index must be in 0..2, got 3"),
+    (False, [], "is not a training run (no config.json)"),
+])
+def test_scenario_orders_refuses_bad_input_with_one_line_and_writes_nothing(tmp_path, is_run, args, message):
+    run = tmp_path / "run"
+    run.mkdir()
+    if is_run:
+        (run / "config.json").write_text(json.dumps({"seeds": 3, "map": None, "train": {}}))
+    out = tmp_path / "orders.json"
+    script = EXPERIMENTS / "scenario_orders.py"
+    command = [sys.executable, str(script), str(run), "--scenario", "1", *args, "--out", str(out)]
+    proc = subprocess.run(command, capture_output=True, text=True)
     assert proc.returncode == 2
     [line] = proc.stderr.strip().splitlines()
     assert line.startswith("error: ") and message in line
