@@ -45,8 +45,12 @@ def report():
         chosen_ok = prev.done | (
             prev.scenario.bld_mask[slot] & jnp.isfinite(dist) & (dist <= p0.range[who])
         )
+        bomb_route = obs.bomb_route
         return {
             "finite": finite,
+            "bomb_route_is_a_flag_of_real_slots": jnp.all(
+                ((bomb_route == 0.0) | (bomb_route == 1.0)) & (active | (bomb_route == 0.0))
+            ),
             "belief_sums_to_one": jnp.abs(jnp.sum(jnp.where(active, belief, 0.0)) - 1.0) < 1e-4,
             "belief_zero_outside": jnp.all(jnp.where(active, True, belief == 0.0)),
             "range_never_increases": ~same | jnp.all(p1.range <= p0.range + 1e-3),
@@ -103,6 +107,7 @@ def test_thousands_of_episodes_finish(report):
     "name",
     [
         "finite",
+        "bomb_route_is_a_flag_of_real_slots",
         "belief_sums_to_one",
         "belief_zero_outside",
         "range_never_increases",

@@ -117,6 +117,22 @@ def test_bomb_destroys_ugvs_on_the_aggressive_route(world):
         assert bool(ts.extras["success"]) and int(state.platoons.robots[U]) == 5
 
 
+def test_the_observation_flags_an_aggressive_route_that_passes_a_bomb(world):
+    bld, node = _route_through_bomb(world)
+
+    def flag(kind):
+        scen = make_scenario(
+            world["city"], CONFIG, suspects=[bld], goal=0, uav_robots=(), ugv_robots=(5,),
+            adversaries=[(kind, [node], 30.0, 0.0)],
+        )
+        _, ts = world["reset"](jax.random.key(0), world["env"].default_params(), scen)
+        return np.asarray(ts.observation.bomb_route)
+
+    # The route the previous test's UGV platoon dies on is flagged; a smoke cloud there is not a bomb.
+    np.testing.assert_array_equal(flag("bomb"), [1.0] + [0.0] * (B - 1))
+    np.testing.assert_array_equal(flag("smoke"), np.zeros(B))
+
+
 def test_dynamic_adversary_is_engaged_and_neutralised_by_ugvs(world):
     big = int(world["big"][0])
     other = int(next(b for b in world["far"] if b != big))

@@ -55,6 +55,7 @@ def random_obs(key, batch=(E,)):
         mission=u(3), uav=uav, uav_adj=uav_adj, uav_mask=uav_mask, ugv=ugv, ugv_adj=ugv_adj, ugv_mask=ugv_mask,
         buildings=bld, bld_adj=bld_adj, bld_mask=bld_mask, adversaries=adv, adv_adj=adv_adj, adv_mask=adv_mask,
         acting=u(4), talents=u(3), action_mask=action_mask,
+        bomb_route=((u(B) > 0.5) & bld_mask).astype(jnp.float32),
     )  # fmt: skip
 
 
@@ -260,6 +261,11 @@ def test_building_features_count_goals_and_keep_padding_zero():
     np.testing.assert_array_equal(f[:4, 7], 0)  # no UGV has an order
     np.testing.assert_array_equal(f[:4, 8:], np.asarray(obs.action_mask).reshape(3, B).T[:4])
     np.testing.assert_array_equal(f[4], 0)  # a padded slot stays empty
+    with_bombs = np.asarray(building_features(obs, bomb_routes=True))
+    assert with_bombs.shape == (B, NUM_FEATURES + 1)
+    np.testing.assert_array_equal(with_bombs[:, :NUM_FEATURES], f)
+    np.testing.assert_array_equal(with_bombs[:4, -1], np.asarray(obs.bomb_route)[:4])
+    np.testing.assert_array_equal(with_bombs[4], 0)
 
 
 def test_shortest_routes_ablation_masks_detours_unless_nothing_else_is_left():
@@ -272,7 +278,7 @@ def test_shortest_routes_ablation_masks_detours_unless_nothing_else_is_left():
 
 
 ABLATIONS = [{"encoder": "mlp"}, {"path_classes": 1}, {"derived_features": False}]
-OPTIONS = [{"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}, {"shared_encoders": False}]
+OPTIONS = [{"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}, {"shared_encoders": False}, {"bomb_routes": True}]
 
 
 @pytest.mark.parametrize("kwargs", ABLATIONS + OPTIONS)

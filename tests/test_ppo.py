@@ -49,7 +49,7 @@ class ToyEnv:
             buildings=z(B, 5).at[:, 2].set(jax.nn.one_hot(s.goal, B)), bld_adj=1.0 - jnp.eye(B),
             bld_mask=jnp.ones(B, bool), adversaries=z(A, 3), adv_adj=z(A, A), adv_mask=jnp.zeros(A, bool),
             acting=z(4), talents=s.talents / jnp.array([1.0, 30.0, 14_000.0]),
-            action_mask=jnp.arange(3 * B) < B,
+            action_mask=jnp.arange(3 * B) < B, bomb_route=z(B),
         )  # fmt: skip
 
     def _extras(self, ret, success, s):

@@ -209,6 +209,7 @@ class SwarmEnv:
             acting=spec("acting", (4,)),
             talents=spec("talents", (3,)),
             action_mask=spec("action_mask", (3 * b,), m),
+            bomb_route=spec("bomb_route", (b,)),
         )
 
     def action_spec(self) -> DiscreteSpec:

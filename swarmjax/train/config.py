@@ -54,6 +54,8 @@ class TrainConfig:
         path_classes: 3 (the paper) or 1 (ablation: shortest routes only).
         derived_features: give the building encoder the features the policy derives from the
             observation (distance to the acting platoon, team goals, reachability per class).
+        bomb_routes: with ``derived_features``, also whether each suspect's aggressive route
+            passes a bomb (:attr:`~swarmjax.env.types.Observation.bomb_route`).
         fresh_victims: draw each training episode's victim afresh among its scenario's suspects
             (``False``: the bank's one victim per scenario, as in the paper; ablation). See
             :class:`~swarmjax.scenario.generator.BankGenerator`.
@@ -98,6 +100,7 @@ class TrainConfig:
     encoder: str = "gcapcn"
     path_classes: int = 3
     derived_features: bool = True
+    bomb_routes: bool = False
     fresh_victims: bool = True
     train_scenarios: int = 30
     greedy_prior: float = 0.0

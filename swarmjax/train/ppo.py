@@ -207,6 +207,7 @@ def make_network(config: TrainConfig) -> ActorCritic:
         encoder=config.encoder,
         path_classes=config.path_classes,
         derived_features=config.derived_features,
+        bomb_routes=config.bomb_routes,
         greedy_prior=config.greedy_prior,
         shared_encoders=config.shared_encoders,
     )
