@@ -11,11 +11,11 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from swarmjax.env.adversaries import segment_point_distance
 from swarmjax.env.config import EnvConfig
 from swarmjax.env.dynamics import is_uav, platoon_xy
 from swarmjax.env.types import DEAD, Observation, State
 from swarmjax.maps.citymap import CityMap
-from swarmjax.env.adversaries import segment_point_distance
 from swarmjax.scenario.types import ADV_BOMB, ADV_NONE
 
 
