@@ -59,6 +59,36 @@ def test_banks_have_their_sizes_and_are_deterministic(city, banks):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
+def _walked_bomb_routes(city, scen, i):
+    """``bool[N, B]`` by walking every aggressive route of scenario ``i`` hop by hop (the reference)."""
+    dist, nxt = np.asarray(scen.route_dist[i, 0]), np.asarray(scen.route_next[i, 0])
+    xy = np.asarray(city.node_xy, np.float64)
+    bomb = np.asarray(scen.adv_type[i]) == ADV_BOMB
+    centre, radius = np.asarray(scen.patrol[i, :, 0], np.float64)[bomb], np.asarray(scen.adv_radius[i])[bomb]
+    node = np.repeat(np.arange(dist.shape[0])[:, None], dist.shape[1], axis=1)
+    slot = np.broadcast_to(np.arange(dist.shape[1]), node.shape)
+    crossed = np.zeros(node.shape, bool)
+    for _ in range(dist.shape[0]):
+        walking = np.isfinite(dist[node, slot]) & (dist[node, slot] > 0)
+        step = np.where(walking, nxt[node, slot], node)
+        a, b = xy[node][..., None, :], xy[step][..., None, :]
+        t = np.clip(np.sum((centre - a) * (b - a), -1) / np.maximum(np.sum((b - a) ** 2, -1), 1e-9), 0, 1)
+        gap = np.linalg.norm(centre - (a + t[..., None] * (b - a)), axis=-1)
+        crossed |= walking & np.any(gap < radius, axis=-1)
+        node = step
+    return crossed
+
+
+def test_the_bomb_table_is_what_walking_each_aggressive_route_finds(city, banks):
+    scen = banks["test"].scenarios
+    table = np.asarray(scen.route_bomb)
+    for i in range(len(banks["test"])):
+        np.testing.assert_array_equal(table[i], _walked_bomb_routes(city, scen, i), err_msg=f"scenario {i}")
+    # Bombs sit on the routes to the suspects they guard, so some routes cross them and most do not.
+    active = np.asarray(scen.bld_mask)[:, None, :] & np.isfinite(np.asarray(scen.route_dist)[:, 0])
+    assert 0.02 < table[active].mean() < 0.6
+
+
 def _mission_keys(bank):
     a = _spec_arrays(bank.scenarios)
     return {(tuple(a["bld"][i]), int(a["goal"][i]), tuple(a["adv_type"][i])) for i in range(len(bank))}

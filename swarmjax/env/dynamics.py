@@ -332,7 +332,7 @@ def _run_batched(config: EnvConfig, city: CityMap, state: State, batch: int):
     scen = state.scenario
     tables = (scen.route_dist, scen.route_next)
     # What a tick reads and writes, without the route tables (they stay in place, indexed by lane).
-    light = state.replace(scenario=scen.replace(route_dist=None, route_next=None))
+    light = state.replace(scenario=scen.replace(route_dist=None, route_next=None, route_bomb=None))
     lanes = jnp.arange(batch, dtype=jnp.int32)
     status = jax.vmap(lambda st, lane: _status(config, st, (*tables, lane)))
     masks = jax.vmap(action_masks, in_axes=(None, 0, 0, 0))(config, scen, state.platoons, state.search)

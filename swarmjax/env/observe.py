@@ -8,15 +8,13 @@ Euclidean distances, with a zero diagonal and zeros wherever a slot is masked ou
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 
-from swarmjax.env.adversaries import segment_point_distance
 from swarmjax.env.config import EnvConfig
 from swarmjax.env.dynamics import is_uav, platoon_xy
 from swarmjax.env.types import DEAD, Observation, State
 from swarmjax.maps.citymap import CityMap
-from swarmjax.scenario.types import ADV_BOMB, ADV_NONE
+from swarmjax.scenario.types import ADV_NONE
 
 
 def adjacency(xy: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
@@ -35,37 +33,6 @@ def platoons_heading_to(goal: jnp.ndarray, alive: jnp.ndarray, n_bld: int) -> jn
     slot = jnp.round(goal * max(n_bld - 1, 1)).astype(jnp.int32)
     hit = (slot[..., :, None] == jnp.arange(n_bld)) & (goal >= 0)[..., :, None] & alive[..., :, None]
     return hit.sum(-2).astype(jnp.float32)
-
-
-def bombs_on_route(city: CityMap, state: State) -> jnp.ndarray:
-    """``bool[B]``: whether the aggressive route from the acting platoon's node to each suspect passes within
-    a live bomb's radius.
-
-    Walks every suspect's route hop by hop (``route_next``), all suspects at once, until each has
-    arrived; a street segment counts as it does for a moving UGV platoon (its distance to the bomb).
-    """
-    scen, adv = state.scenario, state.adversaries
-    slots = jnp.arange(scen.bld.shape[0])
-    start = state.platoons.node[state.acting]
-    reachable = jnp.isfinite(scen.route_dist[0, start, :])
-    bomb = (scen.adv_type == ADV_BOMB) & adv.alive
-
-    def walking(node):
-        return reachable & (scen.route_dist[0, node, slots] > 0)
-
-    def hop(carry):
-        node, crossed, hops = carry
-        moving = walking(node)
-        nxt = jnp.where(moving, scen.route_next[0, node, slots], node)
-        seg = segment_point_distance(city.node_xy[node][:, None], city.node_xy[nxt][:, None], adv.xy[None])
-        return nxt, crossed | (moving & jnp.any((seg < scen.adv_radius) & bomb, -1)), hops + 1
-
-    def more(carry):
-        node, _, hops = carry
-        return jnp.any(walking(node)) & (hops < city.node_xy.shape[0])
-
-    _, crossed, _ = jax.lax.while_loop(more, hop, (jnp.full(slots.shape, start), jnp.zeros(slots.shape, bool), 0))
-    return crossed
 
 
 def normalised_talents(config: EnvConfig, talents: jnp.ndarray) -> jnp.ndarray:
@@ -121,5 +88,5 @@ def observe(config: EnvConfig, city: CityMap, state: State, masks: jnp.ndarray) 
         acting=acting,
         talents=normalised_talents(config, state.talents),
         action_mask=(masks[me] & ~state.done).reshape(-1),
-        bomb_route=(scen.bld_mask & bombs_on_route(city, state)).astype(jnp.float32),
+        bomb_route=(scen.bld_mask & scen.route_bomb[p.node[me]]).astype(jnp.float32),
     )

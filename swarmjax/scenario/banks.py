@@ -179,6 +179,7 @@ def _with_routes(city: CityMap, arrays: dict[str, np.ndarray]) -> Scenario:
         **{k: jnp.asarray(v) for k, v in arrays.items()},
         route_dist=jnp.zeros((s, 3, n, b), jnp.float32),
         route_next=jnp.zeros((s, 3, n, b), jnp.int32),
+        route_bomb=jnp.zeros((s, n, b), bool),
     )
     return _attach_all(city, stacked)
 

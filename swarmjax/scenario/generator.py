@@ -20,7 +20,7 @@ from flax import struct
 from swarmjax.env.config import EnvConfig
 from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.citymap import CityMap
-from swarmjax.scenario.routes import compute_routes, floyd_warshall
+from swarmjax.scenario.routes import compute_routes, floyd_warshall, segment_point_distance
 from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NONE, ADV_SMOKE, Scenario
 
 
@@ -92,7 +92,7 @@ HARD = ScenarioRanges(
 
 
 def attach_routes(city: CityMap, scenario: Scenario) -> Scenario:
-    """Fill ``scenario.route_dist`` / ``route_next`` from the map and the scenario's hazards.
+    """Fill ``scenario.route_dist`` / ``route_next`` / ``route_bomb`` from the map and the scenario's hazards.
 
     Hazards are every waypoint of every active adversary (a static one repeats its position),
     with its radius; smoke is avoided by the cautious class only, bombs and patrols by normal and
@@ -110,7 +110,30 @@ def attach_routes(city: CityMap, scenario: Scenario) -> Scenario:
         jnp.repeat(level, k),
     )
     entrance = city.bld_entrance[scenario.bld]
-    return scenario.replace(route_dist=routes.dist[:, :, entrance], route_next=routes.next_hop[:, :, entrance])
+    routed = scenario.replace(route_dist=routes.dist[:, :, entrance], route_next=routes.next_hop[:, :, entrance])
+    return routed.replace(route_bomb=aggressive_routes_through_bombs(city, routed))
+
+
+def aggressive_routes_through_bombs(city: CityMap, scenario: Scenario) -> jnp.ndarray:
+    """``bool[N, B]``: whether the aggressive route from each node to each suspect passes a bomb's blast.
+
+    A street segment counts as it does for a moving UGV platoon (its distance to the bomb under the
+    blast radius). Bombs never move or die, so the table is fixed per scenario; it is built by
+    pointer doubling along ``route_next`` (after ``r`` rounds each entry covers the first ``2**r``
+    hops), ``ceil(log2 N)`` gathers of ``[N, B]`` instead of a walk per start node.
+    """
+    dist, nxt = scenario.route_dist[0], scenario.route_next[0]
+    nodes = jnp.arange(dist.shape[0])[:, None]
+    walking = jnp.isfinite(dist) & (dist > 0)
+    jump = jnp.where(walking, nxt, nodes)
+    seg = segment_point_distance(
+        city.node_xy[nodes][:, :, None, :], city.node_xy[jump][:, :, None, :], scenario.patrol[None, None, :, 0, :]
+    )
+    crossed = walking & jnp.any((seg < scenario.adv_radius) & (scenario.adv_type == ADV_BOMB), axis=-1)
+    for _ in range(max(int(dist.shape[0] - 1).bit_length(), 1)):
+        crossed = crossed | jnp.take_along_axis(crossed, jump, axis=0)
+        jump = jnp.take_along_axis(jump, jump, axis=0)
+    return crossed
 
 
 def _uniform_int(key, lo_hi: tuple[int, int]) -> jnp.ndarray:
@@ -231,6 +254,7 @@ def sample_scenario(
         t_max=_uniform(next(keys), ranges.t_max).astype(jnp.float32),
         route_dist=jnp.zeros((3, n, b), jnp.float32),
         route_next=jnp.zeros((3, n, b), jnp.int32),
+        route_bomb=jnp.zeros((n, b), bool),
     )
 
 

@@ -41,6 +41,8 @@ class Scenario:
         route_dist: ``f32[3, N, B]`` street distance from each node to each suspect entrance per
             path class (``inf`` if unreachable on that class).
         route_next: ``i32[3, N, B]`` next node on that route (``-1`` if unreachable).
+        route_bomb: ``bool[N, B]`` whether the aggressive route from each node to each suspect
+            passes within a bomb's blast (what the observation's ``bomb_route`` reads).
     """
 
     depot: jnp.ndarray
@@ -55,6 +57,7 @@ class Scenario:
     t_max: jnp.ndarray
     route_dist: jnp.ndarray
     route_next: jnp.ndarray
+    route_bomb: jnp.ndarray
 
     @property
     def adv_xy(self) -> jnp.ndarray:
