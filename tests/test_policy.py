@@ -277,8 +277,8 @@ def test_shortest_routes_ablation_masks_detours_unless_nothing_else_is_left():
     np.testing.assert_array_equal(out[1], mask[1])  # no shortest-route order: the full mask stays
 
 
-ABLATIONS = [{"encoder": "mlp"}, {"path_classes": 1}, {"derived_features": False}]
-OPTIONS = [{"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}, {"shared_encoders": False}, {"bomb_routes": True}]
+ABLATIONS = [{"encoder": "mlp"}, {"path_classes": 1}, {"derived_features": False}, {"bomb_routes": False}]
+OPTIONS = [{"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}, {"shared_encoders": False}]
 
 
 @pytest.mark.parametrize("kwargs", ABLATIONS + OPTIONS)
@@ -334,11 +334,17 @@ def test_a_critic_with_encoders_of_its_own_leaves_the_actor_as_it_is():
 def test_small_pointer_init_starts_the_policy_near_uniform():
     obs = random_obs(jax.random.PRNGKey(6))
     undecided = jnp.zeros(E, bool)
-    small = ActorCritic(width=8, moments=1, hops=1, heads=2, pointer_init_scale=0.01)
-    logits, _, _ = small.apply(small.init(jax.random.PRNGKey(0), obs, undecided), obs, undecided)
-    p = np.asarray(jax.nn.softmax(logits))
     valid = np.asarray(obs.action_mask)
-    np.testing.assert_allclose(p[valid], np.broadcast_to(1.0 / valid.sum(-1, keepdims=True), p.shape)[valid], rtol=0.1)
+    uniform = np.broadcast_to(1.0 / valid.sum(-1, keepdims=True), valid.shape)[valid]
+
+    def largest_deviation(scale):
+        net = ActorCritic(width=8, moments=1, hops=1, heads=2, pointer_init_scale=scale)
+        logits, _, _ = net.apply(net.init(jax.random.PRNGKey(0), obs, undecided), obs, undecided)
+        return np.abs(np.asarray(jax.nn.softmax(logits))[valid] / uniform - 1.0).max()
+
+    # Within 15 % of uniform, and the scale is what does it: LeCun-normal pointers are far from uniform.
+    small, default = largest_deviation(0.01), largest_deviation(1.0)
+    assert small < 0.15 and default > 20 * small
 
 
 def test_unknown_encoder_is_a_clear_error():

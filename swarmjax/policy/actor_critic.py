@@ -122,7 +122,7 @@ class ActorCritic(nn.Module):
     encoder: str = "gcapcn"
     path_classes: int = NUM_PATH_CLASSES
     derived_features: bool = True
-    bomb_routes: bool = False
+    bomb_routes: bool = True
     greedy_prior: float = 0.0
     shared_encoders: bool = True
 

@@ -55,7 +55,8 @@ class TrainConfig:
         derived_features: give the building encoder the features the policy derives from the
             observation (distance to the acting platoon, team goals, reachability per class).
         bomb_routes: with ``derived_features``, also whether each suspect's aggressive route
-            passes a bomb (:attr:`~swarmjax.env.types.Observation.bomb_route`).
+            passes a bomb (:attr:`~swarmjax.env.types.Observation.bomb_route`; ``False``: the
+            paper's Table I features only, ablation).
         fresh_victims: draw each training episode's victim afresh among its scenario's suspects
             (``False``: the bank's one victim per scenario, as in the paper; ablation). See
             :class:`~swarmjax.scenario.generator.BankGenerator`.
@@ -100,7 +101,7 @@ class TrainConfig:
     encoder: str = "gcapcn"
     path_classes: int = 3
     derived_features: bool = True
-    bomb_routes: bool = False
+    bomb_routes: bool = True
     fresh_victims: bool = True
     train_scenarios: int = 30
     greedy_prior: float = 0.0
