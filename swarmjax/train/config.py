@@ -189,7 +189,8 @@ PAPER = TrainConfig()
 #: Laplacian power (the policy's graphs have 4-10 nodes; 6 % faster per update, and no worse), a
 #: training bank of 1,000 scenarios of the same distribution instead of the paper's 30 (its
 #: policies memorise less and test 5 points higher), and 8 minibatches of 512 instead of 4 of
-#: 1,024 (twice the Adam steps at the same cost per update; 3 points higher).
+#: 1,024 (twice the Adam steps at the same cost per update; 3 points higher). The bomb-on-route
+#: feature that both presets read (``bomb_routes``) was measured here too: +4.1 points, 12 seeds.
 QUICK = TrainConfig(
     total_steps=262_144,
     num_envs=128,
