@@ -64,9 +64,10 @@ class Observation:
         talents: ``f32[3]`` UAV talents scaled to about [0, 1] by the env's talent bounds.
         action_mask: ``bool[3 * B]`` valid actions for the acting platoon.
         bomb_route: ``f32[B]`` 1 where the aggressive route from the acting platoon to a suspect
-            passes within a live bomb's radius, which destroys a UGV platoon (0 elsewhere and in
-            padded slots). Not in the paper's Table I: the mask says which suspects only the
-            aggressive route reaches, not whether the hazard on it is a bomb or a patrol.
+            passes within a bomb's radius, which destroys a UGV platoon (0 elsewhere and in
+            padded slots; a row of ``Scenario.route_bomb``). Not in the paper's Table I: the mask
+            says which suspects only the aggressive route reaches, not whether the hazard on it is
+            a bomb or a patrol.
     """
 
     mission: jnp.ndarray
