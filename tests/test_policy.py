@@ -251,7 +251,7 @@ def test_building_features_count_goals_and_keep_padding_zero():
         acting=obs.acting.at[2].set(1.0),
         bld_mask=jnp.array([True, True, True, True, False]),
     )
-    f = np.asarray(building_features(obs))
+    f = np.asarray(building_features(obs, bomb_routes=False))
     assert f.shape == (B, NUM_FEATURES)
     rel = np.asarray(obs.buildings[:4, :2] - obs.acting[:2])
     np.testing.assert_array_equal(f[:4, :3], np.asarray(obs.buildings[:4, 2:5]))  # no absolute position

@@ -194,7 +194,7 @@ class ActorCritic(nn.Module):
             :data:`MASKED_LOGIT`, ``f32[...]`` values, and the (state-independent) talent
             distribution.
         """
-        buildings = building_features(obs, self.bomb_routes) if self.derived_features else obs.buildings
+        buildings = building_features(obs, bomb_routes=self.bomb_routes) if self.derived_features else obs.buildings
         graphs, f_bld, f_tal = self._embed(obs, buildings, "")
         context = jnp.concatenate([*graphs, f_tal], -1)
 

@@ -44,7 +44,7 @@ KEPT = slice(2, 5)
 NUM_FEATURES = 3 + 8
 
 
-def building_features(obs: Observation, bomb_routes: bool = False) -> jnp.ndarray:
+def building_features(obs: Observation, *, bomb_routes: bool) -> jnp.ndarray:
     """``f32[..., B, NUM_FEATURES (+ 1)]``: the paper's position-free building features, then the
     derived ones.
 

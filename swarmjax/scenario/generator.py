@@ -130,7 +130,7 @@ def aggressive_routes_through_bombs(city: CityMap, scenario: Scenario) -> jnp.nd
         city.node_xy[nodes][:, :, None, :], city.node_xy[jump][:, :, None, :], scenario.patrol[None, None, :, 0, :]
     )
     crossed = walking & jnp.any((seg < scenario.adv_radius) & (scenario.adv_type == ADV_BOMB), axis=-1)
-    for _ in range(max(int(dist.shape[0] - 1).bit_length(), 1)):
+    for _ in range(max((dist.shape[0] - 1).bit_length(), 1)):
         crossed = crossed | jnp.take_along_axis(crossed, jump, axis=0)
         jump = jnp.take_along_axis(jump, jump, axis=0)
     return crossed
