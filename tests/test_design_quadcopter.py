@@ -98,3 +98,40 @@ def test_designs_validate_by_name():
         q.from_dict({**design, "arm_length_m": float("nan")})
     with pytest.raises(SwarmjaxError, match="unknown"):
         q.from_dict({**design, "wings": 2})
+
+
+def test_sweep_power_ratio_is_the_power_model_by_hand():
+    """``P(v_sweep) / P(V_cruise)`` of one design, with the power of forward flight written out in numpy."""
+    x = REFERENCE.astype(np.float64)
+    m = float(q.total_mass(jnp.asarray(x, jnp.float32)))
+    area = 4 * np.pi * (x[q.PROP_DIAMETER] * q.INCH / 2) ** 2
+    frontal = (
+        q.BODY_FRONTAL_M2
+        + q.PAYLOAD_FRONTAL_M2_PER_KG * x[q.PAYLOAD]
+        + 2 * x[q.ARM_LENGTH] * x[q.ARM_WIDTH]
+    )
+
+    def power(v):
+        drag = 0.5 * q.RHO_AIR * v**2 * q.DRAG_COEFF * frontal
+        thrust = np.hypot(m * q.GRAVITY, drag)
+        vh2 = thrust / (2 * q.RHO_AIR * area)
+        vi = np.sqrt(0.5 * (np.sqrt(v**4 + 4 * vh2**2) - v**2))
+        return (thrust * vi / q.FIGURE_OF_MERIT + drag * v) / q.ETA_ELECTRIC
+
+    cruise = float(q.cruise_speed(jnp.asarray(x, jnp.float32)))
+    expected = power(q.SWEEP_SPEED_MPS) / power(cruise)
+    assert 0.05 < expected < 0.6  # slow flight costs about hover power, a fraction of the cruise power
+    np.testing.assert_allclose(float(q.sweep_power_ratio(jnp.asarray(x, jnp.float32))), expected, rtol=1e-4)
+
+
+def test_the_simulator_spends_sweep_range_by_the_fit_shipped_with_the_pareto_model():
+    """``EnvConfig.sweep_power_coef`` is the fit saved with the shipped Pareto front (rounded), and the
+    fit explains the front's sweep power well."""
+    from swarmjax.design import pareto
+    from swarmjax.env import EnvConfig
+
+    saved = pareto.load_extra(pareto.DEFAULT_PATH)["sweep_power"]
+    assert saved["terms"] == list(q.SWEEP_POWER_TERMS)
+    assert saved["sweep_speed_mps"] == EnvConfig().sweep_speed == q.SWEEP_SPEED_MPS
+    assert saved["r2"] > 0.9
+    np.testing.assert_allclose(EnvConfig().sweep_power_coef, saved["coef"], rtol=1e-4, atol=1e-6)

@@ -183,3 +183,32 @@ def test_smoke_slows_uavs_and_hides_them_from_dynamic_adversaries(world):
     assert int(hidden.platoons.robots[1]) == 4
     assert int(exposed.platoons.robots[1]) < 4
     assert int(exposed.platoons.status[1]) in (IDLE, SEARCHING, DEAD)
+
+
+def test_a_facade_sweep_spends_range_at_the_sweep_power_of_the_quadcopter_model(world):
+    """A UAV platoon sweeps a non-goal suspect to the end: its range falls by the route flown plus
+    ``cruise * P(v_sweep) / P(cruise) * t_sweep``, the sweep taking ``floors * perimeter`` floor-metres
+    at ``robots * sweep_speed * min(band / floor_height, floors)`` per second, all by hand."""
+    city, far = world["city"], world["far"]
+    target = int(far[0])
+    scen = make_scenario(city, CONFIG, suspects=[target, int(far[1])], goal=1, uav_robots=(3,), ugv_robots=(2,))
+    search, cruise, flight_range = 0.3, 20.0, 9_000.0
+    params = world["env"].make_params([search, cruise, flight_range])
+    state, ts = world["reset"](jax.random.key(0), params, scen)
+    state, ts = world["step"](state, jnp.int32(AGGRESSIVE * B + 0))  # the UAV platoon to suspect 0
+    for _ in range(20):  # UGV orders until the UAV platoon has swept suspect 0 and stands idle
+        if bool(ts.last()) or (int(state.platoons.status[0]) == IDLE and float(state.search.outdoor[0]) == 1.0):
+            break
+        state, ts = world["step"](state, jnp.int32(int(jnp.argmax(ts.observation.action_mask))))
+    assert float(state.search.outdoor[0]) == 1.0 and int(state.platoons.status[0]) == IDLE
+
+    floors, perimeter = float(city.bld_floors[target]), float(city.bld_perimeter[target])
+    low, high = CONFIG.sweep_band
+    per_uav = CONFIG.sweep_speed * min((low + search * (high - low)) / CONFIG.floor_height, floors)
+    sweep_s = floors * perimeter / (3 * per_uav)
+    c0, c_s, c_v, c_r = CONFIG.sweep_power_coef
+    burn = cruise * (c0 + c_s * search + c_v * cruise + c_r * flight_range / 1000.0)
+    flown = float(scen.route_dist[AGGRESSIVE, int(scen.depot), 0])
+    expected = flight_range - flown - burn * sweep_s
+    assert 0.0 < burn * sweep_s < flight_range / 2  # the sweep's spend is a real share of the range
+    np.testing.assert_allclose(float(state.platoons.range[0]), expected, rtol=1e-4)

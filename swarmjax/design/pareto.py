@@ -386,11 +386,20 @@ DEFAULT_SEED, DEFAULT_RUNS, DEFAULT_POP, DEFAULT_GENS = 0, 6, 120, 40
 
 
 def protocol_facts(protocol: Protocol, *, seed: int, runs: int, pop: int, gens: int) -> dict[str, Any]:
-    """The JSON facts saved beside a model: settings, fit diagnostics and talent bounds."""
+    """The JSON facts saved beside a model: settings, fit diagnostics, talent bounds, and the sweep
+    power of the front's designs as a function of their talents (:func:`quadcopter.fit_sweep_power`,
+    the source of :attr:`swarmjax.env.EnvConfig.sweep_power_coef`)."""
+    coef, r2 = quadcopter.fit_sweep_power(protocol.designs)
     return {
         "protocol": {"seed": seed, "runs": runs, "pop": pop, "gens": gens},
         "diagnostics": diagnostics(protocol.model, protocol.talents),
         "talent_bounds": {"lo": np.asarray(protocol.model.lo).tolist(), "hi": np.asarray(protocol.model.hi).tolist()},
+        "sweep_power": {
+            "terms": list(quadcopter.SWEEP_POWER_TERMS),
+            "coef": coef.tolist(),
+            "r2": r2,
+            "sweep_speed_mps": quadcopter.SWEEP_SPEED_MPS,
+        },
     }
 
 

@@ -216,6 +216,40 @@ def talents(x: jnp.ndarray) -> jnp.ndarray:
     return jnp.stack([search_speed(x), speed, flight_range])
 
 
+#: Flight speed along a facade while a UAV sweeps it, m/s: the UAV search speed of SHaSTA, the
+#: simulator the paper's SWARM-CAE environment extends (SPEC section 3: "UAV search 2").
+SWEEP_SPEED_MPS = 2.0
+
+
+def sweep_power_ratio(x: jnp.ndarray, sweep_speed: float = SWEEP_SPEED_MPS) -> jnp.ndarray:
+    """Electrical power of a facade sweep over the power of cruise flight, ``P(v_sweep) / P(V_cruise)``.
+
+    The flight range is the cruise distance the usable energy buys, ``R = V P(V)^-1 DoD E``; a second
+    of sweeping spends the energy of ``V P(v_sweep) / P(V)`` metres of that range. At a walking pace the
+    rotors carry the weight with almost no help from forward flight, so the ratio is close to the
+    hover power over the cruise power (which is :data:`CRUISE_POWER_FRACTION` of the installed power).
+    """
+    x = jnp.asarray(x, jnp.float32)
+    return electric_power(x, jnp.float32(sweep_speed)) / electric_power(x, cruise_speed(x))
+
+
+#: Names of the inputs of :func:`fit_sweep_power`'s linear model, in coefficient order.
+SWEEP_POWER_TERMS = ("1", "search_speed", "cruise_speed_mps", "range_km")
+
+
+def fit_sweep_power(designs, sweep_speed: float = SWEEP_SPEED_MPS) -> tuple[np.ndarray, float]:
+    """Least-squares fit of :func:`sweep_power_ratio` over ``designs f32[K, D]`` as a linear function
+    of their talents (:data:`SWEEP_POWER_TERMS`), so the mission simulator, which sees talents and
+    not designs, can spend range while sweeping. Returns ``(coef f64[4], r2)``."""
+    designs = jnp.asarray(designs, jnp.float32)
+    ratio = np.asarray(jax.vmap(lambda x: sweep_power_ratio(x, sweep_speed))(designs), np.float64)
+    t = np.asarray(batch_talents(designs), np.float64)
+    features = np.stack([np.ones(len(t)), t[:, 0], t[:, 1], t[:, 2] / 1000.0], axis=1)
+    coef = np.linalg.lstsq(features, ratio, rcond=None)[0]
+    residual = ratio - features @ coef
+    return coef, float(1.0 - residual @ residual / np.sum((ratio - ratio.mean()) ** 2))
+
+
 def max_thrust(x: jnp.ndarray) -> jnp.ndarray:
     """Static thrust in N of all four rotors at the installed power (momentum theory with FM and eta)."""
     shaft = ETA_ELECTRIC * installed_power(x)

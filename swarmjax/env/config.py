@@ -35,9 +35,17 @@ class EnvConfig:
             tests check it is never reached).
         ugv_speed: UGV platoon speed in m/s (fixed; the UAV cruise speed is a talent).
         ugv_range: UGV platoon range in metres driven.
-        hover_burn: UAV range spent per second while hovering for an outdoor search (m/s).
-        v_psi_min, v_psi_max: outdoor sweep speed per UAV (floor-metres of perimeter per second)
-            at search-speed talent 0 and 1.
+        sweep_speed: UAV flight speed along a facade while sweeping it, m/s (each UAV flies the
+            perimeter in passes, one band of floors per pass).
+        sweep_band: height of facade one pass covers at search-speed talent 0 and 1, m (the
+            sensor's rows times the ground sample distance that shows a person; see
+            ``docs/simulator.md``). Outdoor progress per UAV is ``sweep_speed * min(band /
+            floor_height, floors)`` floor-metres per second.
+        floor_height: metres per floor (the map importer's too).
+        sweep_power_coef: sweep power over cruise power as a linear function of the talents
+            ``(1, search, cruise m/s, range km)``, fitted on the designs of the shipped Pareto front
+            (:func:`swarmjax.design.quadcopter.fit_sweep_power`): a second of sweeping spends
+            ``cruise * ratio`` metres of range.
         v_in: indoor sweep rate per UGV (floor-square-metres per second).
         approach_effort: robot-seconds a UGV platoon needs to reach a victim that the UAVs
             have already located (replaces the indoor sweep).
@@ -61,9 +69,10 @@ class EnvConfig:
     max_ticks: int = 512
     ugv_speed: float = 7.0
     ugv_range: float = 30_000.0
-    hover_burn: float = 5.0
-    v_psi_min: float = 0.5
-    v_psi_max: float = 4.0
+    sweep_speed: float = 2.0
+    sweep_band: tuple[float, float] = (6.0, 25.6)
+    floor_height: float = 3.0
+    sweep_power_coef: tuple[float, float, float, float] = (0.36768, 0.085169, -0.010701, 0.0074194)
     v_in: float = 25.0
     approach_effort: float = 60.0
     smoke_slowdown: float = 0.5
@@ -82,12 +91,16 @@ class EnvConfig:
             raise SwarmjaxError(
                 f"EnvConfig.robots_max ({self.robots_max}) is smaller than robots_min ({self.robots_min})"
             )
-        positive = ("dt", "ugv_speed", "ugv_range", "v_psi_min", "v_psi_max", "v_in", "approach_effort")
+        positive = ("dt", "ugv_speed", "ugv_range", "sweep_speed", "floor_height", "v_in", "approach_effort")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise SwarmjaxError(f"EnvConfig.{name} must be a positive number, got {value}")
-        for name in ("hover_burn", "hit_prob", "engage_rate", "adversary_dps"):
+        if not (0 < self.sweep_band[0] <= self.sweep_band[1] and math.isfinite(self.sweep_band[1])):
+            raise SwarmjaxError(f"EnvConfig.sweep_band must be positive metres, low <= high, got {self.sweep_band}")
+        if len(self.sweep_power_coef) != 4 or not all(math.isfinite(c) for c in self.sweep_power_coef):
+            raise SwarmjaxError(f"EnvConfig.sweep_power_coef must be four finite numbers, got {self.sweep_power_coef}")
+        for name in ("hit_prob", "engage_rate", "adversary_dps"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise SwarmjaxError(f"EnvConfig.{name} must be non-negative, got {getattr(self, name)}")
         if not (0 < self.smoke_slowdown <= 1):

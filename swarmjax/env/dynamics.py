@@ -126,7 +126,7 @@ def _advance(config: EnvConfig, city: CityMap, state: State, routes) -> _Pending
     cruise = state.talents[TALENT_CRUISE] * jnp.where(slowed, config.smoke_slowdown, 1.0)
     speed = jnp.where(uav, cruise, config.ugv_speed)
     t_node = jnp.where(moving, (city.edge_len[p.node, p.nxt] - p.along) / speed, jnp.inf)
-    burn = jnp.where(moving, speed, jnp.where(searching & uav, config.hover_burn, 0.0))
+    burn = jnp.where(moving, speed, jnp.where(searching & uav, search.sweep_burn(config, state.talents), 0.0))
     t_empty = jnp.where(functional & (burn > 0), p.range / jnp.where(burn > 0, burn, 1.0), jnp.inf)
     rates = search.search_rates(config, city, scen, state.talents, p, srch)
     t_waypoint = adversaries.time_to_waypoint(scen, adv)

@@ -1,6 +1,7 @@
 """Search progress at the suspect buildings and the exact Bayesian belief over where the victim is.
 
-Outdoor (UAV) progress grows at ``sum_platoons n_robots * V_psi / (floors * perimeter)`` per second,
+Outdoor (UAV) progress grows at ``sum_platoons n_robots * V_psi / (floors * perimeter)`` per second
+(``V_psi``: :func:`sweep_rate`),
 indoor (UGV) progress at ``sum n_robots * v_in / (floors * area)``. The victim, in slot ``goal``,
 is seen from outside when the goal's outdoor progress reaches ``u_out`` and reached from inside
 when its indoor progress reaches ``u_in`` (``u_out, u_in ~ U(0, 1)``, drawn at reset). Once seen,
@@ -18,7 +19,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from swarmjax.env.config import EnvConfig
-from swarmjax.env.types import SEARCHING, TALENT_SEARCH, Platoons, Search
+from swarmjax.env.types import SEARCHING, TALENT_CRUISE, TALENT_RANGE, TALENT_SEARCH, Platoons, Search
 from swarmjax.maps.citymap import CityMap
 from swarmjax.scenario.types import Scenario
 
@@ -73,6 +74,29 @@ class SearchRates:
     in_target: jnp.ndarray
 
 
+def sweep_rate(config: EnvConfig, talents: jnp.ndarray, floors: jnp.ndarray) -> jnp.ndarray:
+    """Floor-metres of facade one UAV sweeps per second: it flies the perimeter at
+    ``config.sweep_speed``, one band of floors per pass, and the band's height grows linearly with
+    the search-speed talent (the sensor payload, paper 5.A); a band taller than the building covers
+    it in one pass."""
+    low, high = config.sweep_band
+    band_floors = (low + talents[TALENT_SEARCH] * (high - low)) / config.floor_height
+    return config.sweep_speed * jnp.minimum(band_floors, floors)
+
+
+def sweep_burn(config: EnvConfig, talents: jnp.ndarray) -> jnp.ndarray:
+    """Range (metres of cruise flight) a sweeping UAV spends per second: the cruise speed times the
+    sweep power over the cruise power (``config.sweep_power_coef``, fitted on f_M's Pareto designs)."""
+    c0, c_search, c_cruise, c_range = config.sweep_power_coef
+    ratio = (
+        c0
+        + c_search * talents[TALENT_SEARCH]
+        + c_cruise * talents[TALENT_CRUISE]
+        + c_range * talents[TALENT_RANGE] / 1000.0
+    )
+    return talents[TALENT_CRUISE] * jnp.maximum(ratio, 0.0)
+
+
 def search_rates(
     config: EnvConfig, city: CityMap, scenario: Scenario, talents: jnp.ndarray, platoons: Platoons, search: Search
 ) -> SearchRates:
@@ -84,11 +108,10 @@ def search_rates(
     uav_robots = jnp.sum(jnp.where(is_uav[:, None], robots, 0.0), axis=0)
     ugv_robots = jnp.sum(jnp.where(is_uav[:, None], 0.0, robots), axis=0)
     floors = city.bld_floors[scenario.bld]
-    v_psi = config.v_psi_min + talents[TALENT_SEARCH] * (config.v_psi_max - config.v_psi_min)
     is_goal = jnp.arange(n_b) == scenario.goal
     hidden = is_goal & ~search.detected
     return SearchRates(
-        outdoor=uav_robots * v_psi / (floors * city.bld_perimeter[scenario.bld]),
+        outdoor=uav_robots * sweep_rate(config, talents, floors) / (floors * city.bld_perimeter[scenario.bld]),
         indoor=jnp.where(
             is_goal & search.detected, 0.0, ugv_robots * config.v_in / (floors * city.bld_area[scenario.bld])
         ),

@@ -32,9 +32,8 @@ class ScenarioRanges:
     ``guard_distance`` is how far from a suspect's entrance adversaries are placed and
     ``depot_clearance`` how far from the depot they must stay (so the streets out of the depot
     stay open and each hazard blocks the approaches to a few suspects, not the whole network). The defaults
-    are a gentle distribution (larger teams, fewer adversaries, more time: a random policy
-    rescues the victim in about 9 of 10 missions); :data:`HARD` (fewer, smaller platoons, more
-    adversaries, less time) is what both scenario banks are drawn from.
+    are a gentle distribution (fewer adversaries, more time: a random policy rescues the victim in
+    about 9 of 10 missions); :data:`HARD`, the paper's mission, is what both scenario banks are drawn from.
     """
 
     suspects: tuple[int, int] = (5, 10)
@@ -77,17 +76,21 @@ class ScenarioRanges:
             raise SwarmjaxError(f"ScenarioRanges.t_max = {self.t_max} must be positive seconds, low <= high")
 
 
-#: The distribution of the training and test banks (the test scenarios are then edited into hard themes).
+#: The paper's mission (section 5.B), the distribution of the training and test banks (the test
+#: scenarios are then edited into hard themes): every slot filled, 4 UAV and 4 UGV platoons, 10
+#: suspects and 6 adversaries (two of each kind), with 2-6 robots per platoon (SPEC section 3) and a
+#: 20-minute mission (about one battery of a small quadcopter: the sweep endurance of the front's
+#: 5 km designs is 1,000-1,500 s; the paper does not state its limit). Sources: ``docs/simulator.md``.
 HARD = ScenarioRanges(
-    suspects=(7, 10),
-    uav_platoons=(1, 3),
-    ugv_platoons=(1, 3),
-    robots=(2, 4),
-    smoke=(1, 2),
-    bombs=(1, 2),
-    dynamic=(1, 2),
+    suspects=(10, 10),
+    uav_platoons=(4, 4),
+    ugv_platoons=(4, 4),
+    robots=(2, 6),
+    smoke=(2, 2),
+    bombs=(2, 2),
+    dynamic=(2, 2),
     dynamic_radius=(45.0, 65.0),
-    t_max=(500.0, 800.0),
+    t_max=(1200.0, 1200.0),
 )
 
 
