@@ -14,7 +14,7 @@ from typing import Sequence
 
 from swarmjax.errors import SwarmjaxError
 
-COMMANDS = ("map", "pareto", "train", "evaluate", "finalize", "codesign", "nested", "bench")
+COMMANDS = ("map", "pareto", "sensitivity", "train", "evaluate", "finalize", "codesign", "nested", "bench")
 
 
 class _Parser(argparse.ArgumentParser):

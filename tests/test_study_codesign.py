@@ -9,7 +9,7 @@ from swarmjax.errors import SwarmjaxError
 from swarmjax.study.codesign import StudyConfig, run_codesign
 from swarmjax.study.report import DECIDING_GAP, interval_errors, interval_percent, paper_comparison, scenario_split
 
-TIMING_KEYS = {"pareto", "train_codesign", "train_fixed", "finalize", "evaluate", "total"}
+TIMING_KEYS = {"pareto", "sensitivity", "train_codesign", "train_fixed", "finalize", "evaluate", "total"}
 EVAL_KEYS = {"episodes", "success_rate", "reward_mean", "survival_rate", "completion_time_s", "ci95"}
 
 
@@ -18,7 +18,7 @@ def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
     cfg = StudyConfig(
         preset="quick", seeds=1, episodes=8, steps=4096, pareto_runs=2, pareto_pop=24, pareto_gens=6,
-        mdpso_pop=16, mdpso_iters=6,
+        mdpso_pop=16, mdpso_iters=6, sensitivity_episodes=4, sensitivity_points=2,
     )
     return out, cfg, run_codesign(out, cfg, log=lambda s: None)
 
@@ -35,17 +35,38 @@ def test_report_has_the_spec_keys_and_figures(study):
     assert json.loads((out / "report.json").read_text()) == report
 
 
+def test_the_report_names_the_sensitivity_the_fixed_designs_choice_and_the_paired_comparison(study):
+    out, cfg, report = study
+    sens = report["sensitivity"]
+    assert {"range_15km_minus_5km", "ci95", "along_5km_curve"} <= set(sens)
+    assert len(sens["along_5km_curve"]) == cfg.sensitivity_points and sens["episodes"] == cfg.sensitivity_episodes
+    selection = report["fixed"]["selection"]
+    assert len(selection["candidates"]) == len(selection["scores"]) == cfg.sensitivity_points
+    assert selection["scores"][selection["chosen"]] == max(selection["scores"])
+    # The fixed training flew the chosen candidate, a 5 km point of the study's own Pareto model.
+    chosen = selection["candidates"][selection["chosen"]]
+    assert report["fixed_talents"] == pytest.approx(chosen, rel=1e-6)
+    assert abs(chosen["range_m"] - cfg.fixed_range_m) <= 0.005 * cfg.fixed_range_m
+    per_seed = [c["success_rate"] - f["success_rate"]
+                for c, f in zip(report["codesign"]["per_seed"], report["fixed"]["per_seed"])]
+    assert report["comparison"]["codesign_minus_fixed"] == pytest.approx(np.mean(per_seed))
+    assert set(report["decisions_per_episode"]) == {"codesign", "fixed"}
+    assert all(v > 1 for v in report["decisions_per_episode"].values())
+    assert (out / report["figures"]["sensitivity"]).is_file()
+
+
 def test_rerun_reuses_every_stage(study):
     out, cfg, report = study
     lines = []
     assert run_codesign(out, cfg, log=lines.append) == report
-    assert all("reused" in line for line in lines) and len(lines) == 6
+    assert all("reused" in line for line in lines) and len(lines) == 7
 
 
 def test_one_training_seed_gets_no_interval_and_no_claim_of_one(study):
     _, _, report = study
     assert report["codesign"]["ci95"]["success_rate"] == [None, None]
-    assert "one training seed each (no interval over seeds)" in report["effect"]
+    assert "from one training seed (no interval over seeds)" in report["effect"]
+    assert report["comparison"]["seeds"] == 1 and report["comparison"]["ci95"] == [None, None]
     assert "do not overlap" not in report["effect"]
 
 

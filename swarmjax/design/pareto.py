@@ -138,7 +138,8 @@ def talent_bounds(model: ParetoModel) -> tuple[jnp.ndarray, jnp.ndarray]:
     return model.lo, model.hi
 
 
-def _decoded_grid(model: ParetoModel, grid: int) -> tuple[np.ndarray, np.ndarray]:
+def decodable_grid(model: ParetoModel, grid: int) -> tuple[np.ndarray, np.ndarray]:
+    """The decoder's square as a ``grid`` x ``grid`` lattice ``y f32[grid^2, 2]`` and its talents ``f32[grid^2, 3]``."""
     axis = np.linspace(0.0, 1.0, grid, dtype=np.float32)
     y = np.stack(np.meshgrid(axis, axis, indexing="ij"), axis=-1).reshape(-1, 2)
     return y, np.asarray(jax.jit(decode)(model, y))
@@ -147,7 +148,7 @@ def _decoded_grid(model: ParetoModel, grid: int) -> tuple[np.ndarray, np.ndarray
 def decodable_ranges(model: ParetoModel, grid: int = 201) -> tuple[float, float]:
     """Smallest and largest flight range (m) that :func:`decode` reaches on a ``grid`` x ``grid`` lattice
     of [0, 1]^2 (narrower than the range bounds: the band excludes the fastest and slowest 5 %)."""
-    _, talents = _decoded_grid(model, grid)
+    _, talents = decodable_grid(model, grid)
     return float(talents[:, 2].min()), float(talents[:, 2].max())
 
 
@@ -170,7 +171,7 @@ def point_with_range(
     """
     if not np.isfinite(range_m):
         raise SwarmjaxError(f"the range must be a finite number of metres, got {range_m}")
-    y, talents = _decoded_grid(model, grid)
+    y, talents = decodable_grid(model, grid)
     miss = np.abs(talents[:, 2] - range_m)
     close = miss <= (max(0.005 * abs(range_m), miss.min()) if nearest else 0.005 * abs(range_m))
     if not close.any():

@@ -3,14 +3,17 @@
 Stages, each in its own folder under ``DIR`` (see :mod:`swarmjax.study.stages`):
 
 1. ``pareto``: the talent Pareto front (NSGA-II on f_M, 6 x 120 x 40) and its model (step b);
-2. ``train_codesign``: talent-infused PPO, talents learned inside the Pareto bounds (step c);
-3. ``train_fixed``: the same PPO with the talent head off, flying the Pareto point with a 5 km
-   range (the paper's sequential-design baseline, section 5.D), same budget and the same compiled
-   program;
-4. ``finalize``: MDPSO morphologies for the learned and the fixed talents (step d);
-5. ``evaluate``: both policies, every training seed, on the 40-scenario test bank, plus the random
+2. ``sensitivity``: greedy success over talents on the training scenarios, before any training
+   (:mod:`swarmjax.study.sensitivity`), and from it the fixed design: the best of several points
+   along the 5 km curve of the Pareto model (the paper's "optimal Pareto value" at 5 km, 5.D),
+   scored without the test bank;
+3. ``train_codesign``: talent-infused PPO, talents learned inside the Pareto bounds (step c);
+4. ``train_fixed``: the same PPO with the talent head off, flying the chosen fixed design, same
+   budget, the same seeds (so the two are paired seed by seed) and the same compiled program;
+5. ``finalize``: MDPSO morphologies for the learned and the fixed talents (step d);
+6. ``evaluate``: both policies, every training seed, on the 40-scenario test bank, plus the random
    and greedy baselines;
-6. ``report``: ``report.json``, ``report.md`` and the figures.
+7. ``report``: ``report.json``, ``report.md`` and the figures.
 """
 
 from __future__ import annotations
@@ -50,6 +53,8 @@ class StudyConfig:
         pareto_runs, pareto_pop, pareto_gens: NSGA-II protocol (the paper: 6 x 120 x 40).
         mdpso_pop, mdpso_iters: MDPSO budget (the paper: 150 x 80).
         fixed_range_m: the fixed design's range (the paper: 5 km).
+        sensitivity_episodes: greedy episodes per talent point of the sensitivity stage.
+        sensitivity_points: points along the fixed range's curve, the fixed design's candidates.
         steps: training decisions per seed (``None``: the preset's).
         seed: base PRNG seed.
         devices: devices each training splits its environment batch over.
@@ -68,6 +73,8 @@ class StudyConfig:
     mdpso_pop: int = 150
     mdpso_iters: int = 80
     fixed_range_m: float = 5000.0
+    sensitivity_episodes: int = 500
+    sensitivity_points: int = 5
     steps: int | None = None
     seed: int = 0
     devices: int = 1
@@ -117,12 +124,27 @@ def _stage_pareto(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     }
 
 
+def _stage_sensitivity(cfg: StudyConfig, folder: Path, results: dict) -> dict:
+    from swarmjax.study.sensitivity import SensitivityConfig, map_sensitivity, select_fixed_design, write_sensitivity
+
+    sens_cfg = SensitivityConfig(
+        episodes=cfg.sensitivity_episodes, curve_points=cfg.sensitivity_points, range_m=cfg.fixed_range_m, seed=cfg.seed
+    )
+    sensitivity = map_sensitivity(cfg.map_path, sens_cfg, results["pareto"]["model"])
+    written = write_sensitivity(folder, sensitivity)
+    return {**sensitivity, "selection": select_fixed_design(sensitivity), "figure": written["figure"]}
+
+
 def _train(cfg: StudyConfig, mode: str, folder: Path, results: dict) -> dict:
+    import jax.numpy as jnp
+
     from swarmjax.train.run import talent_space, train_run
 
     config = cfg.train_config(mode)
     # Both trainings get the same decoder object and the fixed design, so they share one program.
     talents = talent_space(config, results["pareto"]["model"])
+    chosen = results["sensitivity"]["selection"]["talents"]
+    talents["fixed_talents"] = jnp.asarray([chosen[k] for k in TALENT_NAMES], jnp.float32)
     resume = (folder / "checkpoints").exists() and any((folder / "checkpoints").iterdir())
     learned = train_run(
         folder,
@@ -130,7 +152,7 @@ def _train(cfg: StudyConfig, mode: str, folder: Path, results: dict) -> dict:
         map_path=cfg.map_path,
         seeds=cfg.seeds,
         devices=cfg.devices,
-        seed=cfg.seed + (0 if mode == "codesign" else 1000),
+        seed=cfg.seed,
         resume=resume,
         talents=talents,
     )
@@ -211,8 +233,10 @@ def codesign_stages(cfg: StudyConfig) -> list[Stage]:
     bind = lambda fn: functools.partial(fn, cfg)  # noqa: E731
     return [
         Stage("pareto", "talent Pareto front (NSGA-II on the quadcopter model) and Pareto model", bind(_stage_pareto)),
+        Stage("sensitivity", "talent sensitivity (greedy, training scenarios) and the fixed design's choice",
+              bind(_stage_sensitivity)),
         Stage("train_codesign", "co-design training (talent-infused PPO)", lambda f, r: _train(cfg, "codesign", f, r)),
-        Stage("train_fixed", f"fixed-design training ({cfg.fixed_range_m / 1000:g} km Pareto point)",
+        Stage("train_fixed", f"fixed-design training (the best {cfg.fixed_range_m / 1000:g} km Pareto point)",
               lambda f, r: _train(cfg, "fixed", f, r)),
         Stage("finalize", "morphology finalisation (MDPSO)", bind(_stage_finalize)),
         Stage("evaluate", "evaluation on the test bank", bind(_stage_evaluate)),
@@ -224,6 +248,9 @@ def run_codesign(out: str | Path, cfg: StudyConfig, *, log=print) -> dict:
     """Run (or resume) the study in ``out``; returns ``report.json``'s content."""
     if cfg.seeds < 1 or cfg.episodes < 1:
         raise SwarmjaxError(f"need at least one seed and one episode, got {cfg.seeds} and {cfg.episodes}")
+    from swarmjax.study.sensitivity import SensitivityConfig
+
+    SensitivityConfig(episodes=cfg.sensitivity_episodes, curve_points=cfg.sensitivity_points, range_m=cfg.fixed_range_m)
     if cfg.map_path is not None:
         from swarmjax.maps import open_map
 

@@ -245,6 +245,15 @@ def interval95(values: list[float]) -> list[float | None]:
     return [float(v.mean() - half), float(v.mean() + half)]
 
 
+def paired_difference(a: Sequence[float], b: Sequence[float]) -> dict[str, Any]:
+    """Mean of ``a[i] - b[i]`` over paired seeds with its 95 % Student-t interval (:func:`interval95`
+    of the differences): the comparison of two designs trained and tested from the same seeds."""
+    if len(a) != len(b) or not len(a):
+        raise SwarmjaxError(f"a paired difference needs two equally long, non-empty lists, got {len(a)} and {len(b)}")
+    diff = [float(x) - float(y) for x, y in zip(a, b)]
+    return {"difference": float(np.mean(diff)), "ci95": interval95(diff), "seeds": len(diff), "per_seed": diff}
+
+
 def summarize(out: dict[str, np.ndarray]) -> dict[str, float | None]:
     ok = out["success"].astype(bool)
     return {

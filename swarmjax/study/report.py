@@ -13,6 +13,7 @@ import numpy as np
 from swarmjax.env.types import TALENT_NAMES
 from swarmjax.io import atomic_path, write_json, write_text
 from swarmjax.study import paper
+from swarmjax.study.evaluate import paired_difference
 
 #: Test metrics drawn in the results figure (paper Fig. 9): key, label.
 TEST_PANELS = (
@@ -200,24 +201,25 @@ def interval_errors(results: list[dict], key: str = "success_rate") -> np.ndarra
     return np.asarray(errors, dtype=float).reshape(-1, 2).T
 
 
-def effect_statement(codesign: dict, fixed: dict) -> str:
-    """Plain words on whether co-design beats the fixed design, judged on the seed intervals."""
+def effect_statement(codesign: dict, fixed: dict, comparison: dict) -> str:
+    """Plain words on whether co-design beats the fixed design, judged on the paired interval over
+    training seeds (:func:`~swarmjax.study.evaluate.paired_difference`)."""
     c, f = codesign["success_rate"], fixed["success_rate"]
-    c_lo, _ = codesign["ci95"]["success_rate"]
-    _, f_hi = fixed["ci95"]["success_rate"]
-    diff = 100 * (c - f)
-    if c_lo is None or f_hi is None:
-        side = "ahead of" if c > f else "NOT ahead of"
-        verdict = f"co-design is {side} the fixed design, from one training seed each (no interval over seeds)"
-    elif c_lo > f_hi:
-        verdict = "co-design beats the fixed design, and the 95 % intervals over seeds do not overlap"
-    elif c > f:
-        verdict = "co-design is ahead of the fixed design, but the 95 % intervals over seeds overlap"
+    diff, (lo, hi) = comparison["difference"], comparison["ci95"]
+    if lo is None:
+        side = "ahead of" if diff > 0 else "NOT ahead of"
+        verdict = f"co-design is {side} the best fixed design, from one training seed (no interval over seeds)"
+    elif lo > 0:
+        verdict = "co-design beats the best fixed design: the paired 95 % interval over seeds lies above 0"
+    elif hi < 0:
+        verdict = "co-design does NOT beat the best fixed design: the paired 95 % interval lies below 0"
     else:
-        verdict = "co-design does NOT beat the fixed design here"
+        verdict = "no difference is shown between co-design and the best fixed design: the paired 95 % interval holds 0"
+    interval = "" if lo is None else f" [{100 * lo:+.1f}, {100 * hi:+.1f}]"
     pc, pf = (100 * paper.SUCCESS[k] for k in ("codesign", "fixed"))
     return (
-        f"Success rate {100 * c:.1f} % (co-design) vs {100 * f:.1f} % (fixed), {diff:+.1f} points: {verdict}. "
+        f"Success rate {100 * c:.1f} % (co-design) vs {100 * f:.1f} % (fixed), paired difference "
+        f"{100 * diff:+.1f} points{interval} over {comparison['seeds']} seeds: {verdict}. "
         f"The paper: {pc:.0f} % vs {pf:.0f} % ({pc - pf:+.0f} points)."
     )
 
@@ -307,13 +309,27 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     replays = results["evaluate"].get("replays", {})
     figures.update({f"replay_{k}": replays[k] for k in ("codesign", "fixed") if k in replays})
 
-    stages = ("pareto", "train_codesign", "train_fixed", "finalize", "evaluate")
+    figures["sensitivity"] = "sensitivity/fig_sensitivity.png"
+    stages = ("pareto", "sensitivity", "train_codesign", "train_fixed", "finalize", "evaluate")
     timings = {k: float(results[k]["seconds"]) for k in stages}
     timings["total"] = float(sum(timings.values()))
     device = device_info()
+    sensitivity = {k: v for k, v in results["sensitivity"].items() if k not in ("selection", "figure", "seconds")}
+    comparison = paired_difference(
+        [s["success_rate"] for s in ev["codesign"]["per_seed"]], [s["success_rate"] for s in ev["fixed"]["per_seed"]]
+    )
     report = {
         "codesign": ev["codesign"],
-        "fixed": ev["fixed"],
+        "fixed": {**ev["fixed"], "selection": results["sensitivity"]["selection"]},
+        "sensitivity": sensitivity,
+        "comparison": {
+            "codesign_minus_fixed": comparison["difference"],
+            "ci95": comparison["ci95"],
+            "seeds": comparison["seeds"],
+            "per_seed": comparison["per_seed"],
+            "metric": "test-bank success rate, paired by training seed",
+        },
+        "decisions_per_episode": {k: ev[k]["decisions_mean"] for k in ("codesign", "fixed")},
         "baselines": {"random": ev["random"], "greedy": ev["greedy"]},
         "talents": dict(zip(TALENT_NAMES, map(float, learned))),
         "fixed_talents": dict(zip(TALENT_NAMES, map(float, fixed))),
@@ -326,7 +342,7 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
         "figures": figures,
         "config": dataclasses.asdict(cfg),
         "device": device,
-        "effect": effect_statement(ev["codesign"], ev["fixed"]),
+        "effect": effect_statement(ev["codesign"], ev["fixed"], comparison),
     }
     if by_scenario:
         report["scenarios"] = scenario_split(ev, outside)
@@ -354,7 +370,7 @@ def _markdown(r: dict, results: dict) -> str:
         "",
         f"Preset `{r['config']['preset']}`, {r['config']['seeds']} training seeds per policy, "
         f"{r['config']['episodes']} test episodes per seed, "
-        f"map `{r['config']['map_path'] or 'embedded central Helsinki'}`. "
+        f"map `{r['config']['map_path'] or 'the embedded default'}`. "
         f"Machine: {r['device']['summary']} ({platform.python_version()}).",
         *([f"Both trainings also set {', '.join(f'{k}={v}' for k, v in r['config']['overrides'])}."]
           if r["config"]["overrides"] else []),
@@ -389,6 +405,29 @@ def _markdown(r: dict, results: dict) -> str:
             "![success per test scenario](fig_test_scenarios.png)",
             "",
         ]
+    sens, sel = r["sensitivity"], r["fixed"]["selection"]
+    lo, hi = sens["ci95"]
+    lines += [
+        "## Can the design matter? (greedy commander, training scenarios, before training)",
+        "",
+        f"Success at {sens['long_range_m'] / 1000:g} km minus at {sens['range_m'] / 1000:g} km, search and cruise "
+        f"held: {sens['range_15km_minus_5km']:+.3f} [{fmt(lo, 3)}, {fmt(hi, 3)}] ({sens['episodes']} paired episodes "
+        f"per point); spread along the {sens['range_m'] / 1000:g} km curve: {sens['along_5km_spread']:.3f}.",
+        "",
+        "| candidate fixed design | search | cruise (m/s) | range (km) | greedy success |",
+        "|---|---|---|---|---|",
+        *(
+            f"| {i}{' (chosen)' if i == sel['chosen'] else ''} | {c['search_speed']:.2f} | "
+            f"{c['cruise_speed_mps']:.1f} | {c['range_m'] / 1000:.2f} | {score:.3f} |"
+            for i, (c, score) in enumerate(zip(sel["candidates"], sel["scores"]))
+        ),
+        "",
+        f"Decisions per test episode: co-design {r['decisions_per_episode']['codesign']:.1f}, fixed "
+        f"{r['decisions_per_episode']['fixed']:.1f} (the paper: about 55).",
+        "",
+        "![sensitivity](sensitivity/fig_sensitivity.png)",
+        "",
+    ]
     lines += [
         "## Talents and morphology",
         "",
@@ -441,6 +480,7 @@ def _markdown(r: dict, results: dict) -> str:
     ts, ps = r["timings_s"], r["paper_timings_s"]
     rows = (
         ("talent Pareto (NSGA-II + model)", "pareto", "pareto"),
+        ("talent sensitivity (greedy)", "sensitivity", None),
         ("co-design training", "train_codesign", "train_codesign"),
         ("fixed-design training", "train_fixed", None),
         ("MDPSO finalisation", "finalize", "finalize"),
