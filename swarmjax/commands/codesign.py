@@ -10,7 +10,9 @@ def register(sub) -> None:
         "codesign", help="run the co-design study: Pareto, training, baseline, MDPSO, evaluation, report"
     )
     p.add_argument("--preset", choices=("quick", "paper"), default="quick", help="training preset (default quick)")
-    p.add_argument("--map", dest="map_path", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
+    p.add_argument(
+        "--map", dest="map_path", help="compiled MAP.npz or an embedded map: buffalo (default), helsinki, kotka"
+    )
     p.add_argument("--seeds", type=int, default=3, help="training seeds per policy (default 3)")
     p.add_argument("--episodes", type=int, default=250, help="test episodes per seed and policy (default 250)")
     p.add_argument("--steps", type=int, help="training decisions per seed (default: the preset's)")

@@ -21,7 +21,9 @@ def register(sub) -> None:
     p = sub.add_parser("evaluate", help="evaluate a policy on the train or test scenarios")
     p.add_argument("run", nargs="?", metavar="RUN", help="a training run directory (swarmjax train --out RUN)")
     p.add_argument("--policy", choices=("random", "greedy"), help="a baseline policy instead of a RUN")
-    p.add_argument("--map", metavar="MAP", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
+    p.add_argument(
+        "--map", metavar="MAP", help="compiled MAP.npz or an embedded map: buffalo (default), helsinki, kotka"
+    )
     p.add_argument("--scenarios", choices=("test", "train"), default="test")
     p.add_argument(
         "--talents", metavar="S,C,R", help="with --policy: the design it flies (search speed, cruise m/s, range m)"

@@ -21,7 +21,9 @@ def register(sub) -> None:
         help="run the nested baseline: NSGA-II (or a GA) over morphologies, PPO trained for every design (vmapped)",
     )
     p.add_argument("--preset", choices=("quick", "paper"), default="quick", help="study size (default quick)")
-    p.add_argument("--map", dest="map_path", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
+    p.add_argument(
+        "--map", dest="map_path", help="compiled MAP.npz or an embedded map: buffalo (default), helsinki, kotka"
+    )
     p.add_argument("--optimizer", choices=("nsga2", "ga"), help="outer optimiser (default nsga2)")
     p.add_argument("--population", type=int, help="designs per generation, trained in one vmap")
     p.add_argument("--generations", type=int, help="generations (the initial population is the first)")

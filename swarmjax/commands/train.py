@@ -21,7 +21,9 @@ from swarmjax.train.config import MODES, PRESETS
 def register(sub) -> None:
     p = sub.add_parser("train", help="train the talent-infused policy (or the fixed-design baseline)")
     p.add_argument("--mode", choices=MODES, required=True, help="codesign: learn talents too; fixed: the 5 km baseline")
-    p.add_argument("--map", metavar="MAP", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
+    p.add_argument(
+        "--map", metavar="MAP", help="compiled MAP.npz or an embedded map: buffalo (default), helsinki, kotka"
+    )
     p.add_argument(
         "--pareto", metavar="MODEL.npz",
         help="talent Pareto model from `swarmjax pareto` (decoder and fixed design; default: the shipped one)",

@@ -62,7 +62,7 @@ class AblationConfig:
         preset: training preset of every variant.
         variants: which of :data:`VARIANTS` (``codesign`` is needed for the transfer tests).
         transfers: which of :data:`TRANSFERS`.
-        map_path: training map (``None``: the embedded Helsinki map).
+        map_path: training map (``None``: the embedded default map, downtown Buffalo).
         seeds: training seeds per variant.
         episodes: test episodes per seed.
         steps: training decisions per seed (``None``: the preset's).

@@ -44,7 +44,7 @@ class StudyConfig:
 
     Attributes:
         preset: training preset (``quick`` or ``paper``), used for both policies.
-        map_path: compiled map, ``None`` for the embedded Helsinki map.
+        map_path: compiled map, ``None`` for the embedded default map, downtown Buffalo.
         seeds: independent training seeds per policy (vmapped); intervals are over these.
         episodes: test episodes per seed and policy (the paper: 250).
         pareto_runs, pareto_pop, pareto_gens: NSGA-II protocol (the paper: 6 x 120 x 40).

@@ -67,7 +67,7 @@ class NestedConfig:
 
     Attributes:
         preset: training preset whose network and PPO settings each design's training uses.
-        map_path: compiled map file or embedded map name, ``None`` for the embedded Helsinki map.
+        map_path: compiled map file or embedded map name, ``None`` for the embedded default map, downtown Buffalo.
         optimizer: ``"nsga2"`` (objectives: training-bank success rate and reward) or ``"ga"``
             (NSGA-II's operators on one objective, the reward: an elitist (mu + lambda) GA).
         population: designs per generation ``P``, trained together as ``P`` lanes of one ``vmap``.

@@ -274,7 +274,7 @@ def _markdown(r: dict, history: list[dict]) -> str:
         f"Preset `{c['preset']}`: {c['optimizer']} over the morphology, {c['population']} designs x "
         f"{c['generations']} generations, {per_design:,} PPO decisions per design ({tc['num_envs']} envs x "
         f"{tc['num_steps']} steps per update, network width {tc['width']}), fitness from {c['fitness_episodes']} "
-        f"greedy training-bank episodes. Map `{c['map_path'] or 'embedded central Helsinki'}`. "
+        f"greedy training-bank episodes. Map `{c['map_path'] or 'embedded downtown Buffalo'}`. "
         f"Machine: {r['device']['summary']}.",
         "",
         "## Result",

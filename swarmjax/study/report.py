@@ -354,7 +354,7 @@ def _markdown(r: dict, results: dict) -> str:
         "",
         f"Preset `{r['config']['preset']}`, {r['config']['seeds']} training seeds per policy, "
         f"{r['config']['episodes']} test episodes per seed, "
-        f"map `{r['config']['map_path'] or 'embedded central Helsinki'}`. "
+        f"map `{r['config']['map_path'] or 'embedded downtown Buffalo'}`. "
         f"Machine: {r['device']['summary']} ({platform.python_version()}).",
         *([f"Both trainings also set {', '.join(f'{k}={v}' for k, v in r['config']['overrides'])}."]
           if r["config"]["overrides"] else []),
