@@ -1,10 +1,13 @@
-"""Regenerate the shipped scenario banks for the embedded map: ``swarmjax/scenario/banks/{train,test}.npz``.
+"""Regenerate the shipped scenario banks for the default map: ``swarmjax/scenario/banks/{train,test}.npz``.
 
-* train: 30 scenarios drawn by the in-jit sampler (the ``HARD`` ranges, the map's one depot), seeds
-  1000..1029, exactly what :func:`swarmjax.scenario.banks.scenario_bank` draws for other maps.
-* test: 40 handcrafted scenarios, 5 of each of 8 themes below, each built from a draw of the
-  harder ranges (seeds from 2000) and then edited so that the theme holds; every one carries a
-  line saying what makes it hard.
+Both banks are drawn from :data:`RANGES` (the ``HARD`` ranges of ``swarmjax/scenario/generator.py``),
+which each file records; change those and run this again:
+
+* train: 30 scenarios drawn by the in-jit sampler (the map's one depot), seeds 1000..1029, exactly
+  what :func:`swarmjax.scenario.banks.scenario_bank` draws for maps without bank files.
+* test: 40 handcrafted scenarios, 5 of each of 8 themes below, each built from a draw of the same
+  ranges (seeds from 2000) and then edited so that the theme holds; every one carries a line saying
+  what makes it hard.
 
 Run from the repository root: ``python scripts/build_banks.py``.
 """
@@ -21,14 +24,18 @@ from swarmjax.maps import default_map
 from swarmjax.scenario.banks import (
     SPLITS,
     _spec_arrays,
+    _with_routes,
     describe,
     sample_bank,
     save_bank,
     shipped_bank_path,
     validate_arrays,
 )
-from swarmjax.scenario.generator import HARD, shortest_next_hops
+from swarmjax.scenario.generator import HARD, ScenarioRanges, shortest_next_hops
 from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NONE, ADV_SMOKE, SPEC_FIELDS, Scenario
+
+#: The ranges both shipped banks are drawn from.
+RANGES = HARD
 
 
 def _route(next_hop: np.ndarray, a: int, b: int) -> list[int]:
@@ -39,10 +46,10 @@ def _route(next_hop: np.ndarray, a: int, b: int) -> list[int]:
 
 
 class Editor:
-    """Host-side edits of one scenario's spec arrays on the embedded map."""
+    """Host-side edits of one scenario's spec arrays on a map, for scenarios drawn from ``ranges``."""
 
-    def __init__(self, city, config: EnvConfig):
-        self.city, self.config = city, config
+    def __init__(self, city, config: EnvConfig, ranges: ScenarioRanges):
+        self.city, self.config, self.ranges = city, config, ranges
         self.xy = np.asarray(city.node_xy)
         self.edges = np.isfinite(np.asarray(city.edge_len)) & ~np.eye(city.n_max, dtype=bool)
         self.next_hop = np.asarray(shortest_next_hops(city))
@@ -77,7 +84,7 @@ class Editor:
     def far_from_depot(self, node: int, radius: float) -> bool:
         """As the sampler keeps adversaries: clear of the streets out of the depot."""
         gap = np.linalg.norm(self.xy[node] - self.xy[self.depot])
-        return bool(gap > max(radius + 30.0, HARD.depot_clearance))
+        return bool(gap > max(radius + 30.0, self.ranges.depot_clearance))
 
     def clear_of(self, node: int, s, radius: float) -> bool:
         """The node is farther than ``radius`` from the depot and every active entrance."""
@@ -139,10 +146,19 @@ def _themes(ed: Editor):
     ]
 
 
-def build_test_bank(city, config: EnvConfig):
-    ed = Editor(city, config)
+def build_train_bank(city, config: EnvConfig, ranges: ScenarioRanges) -> tuple[Scenario, list[str]]:
+    """The training bank: the sampler's draws from the train split's seeds, with one line each."""
+    size, seed = SPLITS["train"]
+    scenarios = sample_bank(city, config, ranges, size, seed)
+    arrays = _spec_arrays(scenarios)
+    return scenarios, [describe(arrays, i, config) for i in range(size)]
+
+
+def build_test_bank(city, config: EnvConfig, ranges: ScenarioRanges) -> tuple[Scenario, list[str]]:
+    """The handcrafted test bank: draws from ``ranges`` edited into the themes, with one line each."""
+    ed = Editor(city, config, ranges)
     themes = _themes(ed)
-    full = dataclasses.replace(HARD, smoke=(2, 2), bombs=(2, 2), dynamic=(2, 2))
+    full = dataclasses.replace(ranges, smoke=(2, 2), bombs=(2, 2), dynamic=(2, 2))
     per_theme = SPLITS["test"][0] // (len(themes) + 1)
     rng = np.random.default_rng(0)
     specs, descriptions = [], []
@@ -150,7 +166,7 @@ def build_test_bank(city, config: EnvConfig):
     for text, edit in themes:
         made = 0
         while made < per_theme:
-            draw = _spec_arrays(sample_bank(city, config, HARD, 1, seed))
+            draw = _spec_arrays(sample_bank(city, config, ranges, 1, seed))
             seed += 1
             s = {k: v[0].copy() for k, v in draw.items()}
             if not edit(s, rng):
@@ -165,26 +181,16 @@ def build_test_bank(city, config: EnvConfig):
         descriptions.append("every adversary slot is used: two smoke clouds, two bombs, two patrols")
     arrays = {k: np.stack([s[k] for s in specs]) for k in SPEC_FIELDS}
     validate_arrays(arrays, city, config, "handcrafted test bank")
-    return arrays, descriptions
+    return _with_routes(city, arrays), [f"{d} ({describe(arrays, i, config)})" for i, d in enumerate(descriptions)]
 
 
-def main() -> None:
+def main(ranges: ScenarioRanges = RANGES) -> None:
     city, _ = default_map()
     config = EnvConfig()
-    size, seed = SPLITS["train"]
-    train = sample_bank(city, config, HARD, size, seed)
-    train_arrays = _spec_arrays(train)
-    save_bank(
-        shipped_bank_path("train"), city, config, train,
-        [describe(train_arrays, i, config) for i in range(size)], "train",
-    )
-    arrays, descriptions = build_test_bank(city, config)
-    zeros = {"route_dist": np.zeros(1, np.float32), "route_next": np.zeros(1, np.int32)}
-    save_bank(
-        shipped_bank_path("test"), city, config, Scenario(**arrays, **zeros),
-        [f"{d} ({describe(arrays, i, config)})" for i, d in enumerate(descriptions)], "test",
-    )
-    print(f"wrote {shipped_bank_path('train')} ({size}) and {shipped_bank_path('test')} ({len(descriptions)})")
+    for split, build in (("train", build_train_bank), ("test", build_test_bank)):
+        scenarios, descriptions = build(city, config, ranges)
+        save_bank(shipped_bank_path(split), city, config, scenarios, descriptions, split, ranges=ranges)
+        print(f"wrote {shipped_bank_path(split)} ({len(descriptions)} scenarios)")
 
 
 if __name__ == "__main__":

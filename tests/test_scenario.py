@@ -1,6 +1,7 @@
 """Scenario sampling, banks and their files, and the errors bad input gets."""
 
 import dataclasses
+import json
 import subprocess
 import sys
 
@@ -140,10 +141,17 @@ def test_outside_ranges_names_the_counts_the_training_distribution_never_draws(c
     config = EnvConfig()
     assert not any(outside_ranges(banks["train"], config))  # drawn from HARD itself
     embedded, _ = default_map()
-    test = outside_ranges(scenario_bank(embedded, config, "test"), config)
-    # Themes that push past HARD: a fourth patrol without smoke, a 450 s mission.
-    assert test[21] == ["smoke 0", "dynamic 4"] and test[25] == ["t_max 450 s"]
-    assert sum(map(bool, test)) == 14 and not test[0]
+    shipped = scenario_bank(embedded, config, "test")
+    themes: dict[str, list[list[str]]] = {}
+    for description, out in zip(shipped.descriptions, outside_ranges(shipped, config)):
+        themes.setdefault(description.split(" (")[0], []).append(out)
+    # Themes that push past HARD: two more patrols on top of the drawn ones, a 450 s mission; the
+    # themes that only move the victim or fill the adversary slots within HARD stay inside.
+    patrols = themes["two dynamic adversaries patrol the victim's entrance"]
+    assert all(any(o.startswith("dynamic ") for o in out) for out in patrols)
+    assert all("t_max 450 s" in out for out in themes["only 450 s to find and reach the victim"])
+    assert not any(themes["the victim is in the suspect farthest from the depot"])
+    assert not any(themes["every adversary slot is used: two smoke clouds, two bombs, two patrols"])
     narrow = outside_ranges(banks["train"], config, dataclasses.replace(HARD, robots=(1, 1), t_max=(1.0, 2.0)))
     assert all(any(o.startswith("platoon of") for o in out) and out[-1].startswith("t_max") for out in narrow)
 
@@ -158,6 +166,21 @@ def test_shipped_banks_load_on_the_embedded_map():
         bank = scenario_bank(city, EnvConfig(), split)
         assert len(bank) == size and bank.source.endswith(f"{split}.npz")
     assert len(set(scenario_bank(city, EnvConfig(), "train").scenarios.depot.tolist())) == 1
+
+
+def test_shipped_banks_are_current():
+    """The files are for the default map and drawn from today's HARD ranges (else: run
+    scripts/build_banks.py); the transfer maps get drawn banks."""
+    from swarmjax.maps import default_map, embedded_map
+    from swarmjax.scenario.banks import _read_bank_file, bank_ranges, map_fingerprint
+    from swarmjax.scenario.generator import HARD
+
+    for split in SPLITS:
+        meta, _ = _read_bank_file(shipped_bank_path(split))
+        assert meta["map_fingerprint"] == map_fingerprint(default_map()[0]), f"{split}: rebuild the banks"
+        assert bank_ranges(shipped_bank_path(split)) == HARD, f"{split}: rebuild the banks for the new HARD ranges"
+        for transfer in ("helsinki", "kotka"):
+            assert meta["map_fingerprint"] != map_fingerprint(embedded_map(transfer)[0])
 
 
 def test_bank_file_round_trip(city, banks, tmp_path):
@@ -175,8 +198,6 @@ def _corrupt(city, bank, tmp_path, **changes):
     for name, fn in changes.items():
         arrays[name] = fn(arrays[name].copy())
     path = tmp_path / "bad.npz"
-    import json
-
     from swarmjax.scenario.banks import BANK_FORMAT_VERSION, map_fingerprint
 
     meta = {"format_version": BANK_FORMAT_VERSION, "map_fingerprint": map_fingerprint(city),
@@ -262,3 +283,91 @@ def test_cli_bad_map_is_one_error_line(tmp_path):
     )
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+
+
+def _direct_distances(city, bank) -> dict:
+    """The reference for ``mission_distances``: plain loops; the hazard-free street distances by an
+    independent Floyd-Warshall on the map's edges, the cautious ones from the bank's tables."""
+    edge = np.asarray(city.edge_len, np.float64)
+    shortest = edge.copy()
+    for k in range(len(shortest)):
+        shortest = np.minimum(shortest, shortest[:, k : k + 1] + shortest[k : k + 1, :])
+    node_xy, bld_xy = np.asarray(city.node_xy, np.float64), np.asarray(city.bld_xy, np.float64)
+    entrance_of = np.asarray(city.bld_entrance)
+    sc = bank.scenarios
+    out = {"straight": {"to": [], "between": []}}
+    for name in ("cautious", "shortest"):
+        out[name] = {"to": [], "between": [], "tours": []}
+    for i in range(len(bank)):
+        depot = int(sc.depot[i])
+        suspects = [int(b) for b, on in zip(np.asarray(sc.bld[i]), np.asarray(sc.bld_mask[i])) if on]
+        ent = [int(entrance_of[b]) for b in suspects]
+        out["straight"]["to"] += [float(np.hypot(*(bld_xy[b] - node_xy[depot]))) for b in suspects]
+        out["straight"]["between"] += [
+            float(np.hypot(*(bld_xy[a] - bld_xy[b]))) for a in suspects for b in suspects if a != b
+        ]
+        cautious = np.asarray(sc.route_dist[i, 2], np.float64)
+        tables = {
+            "cautious": lambda node, j: float(cautious[node, j]),
+            "shortest": lambda node, j: float(shortest[node, ent[j]]),
+        }
+        for name, d in tables.items():
+            k = len(suspects)
+            out[name]["to"] += [d(depot, j) for j in range(k)]
+            out[name]["between"] += [d(ent[a], b) for a in range(k) for b in range(k) if a != b]
+            here, left, total = depot, set(range(k)), 0.0
+            while left:
+                j = min(sorted(left), key=lambda j: d(here, j))
+                total += d(here, j)
+                left.discard(j)
+                here = ent[j]
+            out[name]["tours"].append(total)
+    return out
+
+
+def test_mission_distances_are_the_direct_computation_on_a_tiny_bank(city, banks):
+    from swarmjax.scenario.banks import ScenarioBank, mission_distances
+
+    # Four training scenarios: in one (the 16th) the hazards leave every suspect reachable cautiously.
+    bank = banks["train"]
+    tiny = ScenarioBank(jax.tree.map(lambda x: x[13:17], bank.scenarios), bank.descriptions[13:17], "tiny", "train")
+    got, ref = mission_distances(city, tiny), _direct_distances(city, tiny)
+    assert got["scenarios"] == 4
+    assert got["suspects_mean"] == pytest.approx(np.asarray(tiny.scenarios.bld_mask).sum() / 4)
+    fields = {"to": "depot_to_suspect", "between": "between_suspects"}
+    for key, field in fields.items():
+        assert got["straight"][f"{field}_m"] == pytest.approx(np.mean(ref["straight"][key]), rel=1e-6)
+    for name in ("cautious", "shortest"):
+        for key, field in fields.items():
+            values = np.array(ref[name][key])
+            finite = np.isfinite(values)
+            assert got[name][f"{field}_m"] == pytest.approx(values[finite].mean(), rel=1e-5)
+            assert got[name][f"{field}_unreachable"] == pytest.approx(1 - finite.mean())
+        tours = np.array(ref[name]["tours"])
+        done = np.isfinite(tours)
+        assert got[name]["tour_unreachable"] == int((~done).sum())
+        assert got[name]["tour_mean_m"] == pytest.approx(tours[done].mean(), rel=1e-5)
+        assert got[name]["tour_max_m"] == pytest.approx(tours[done].max(), rel=1e-5)
+    # The hazards cut some cautious routes off; every suspect is reachable on the plain streets.
+    assert got["cautious"]["depot_to_suspect_unreachable"] > 0 and 0 < got["cautious"]["tour_unreachable"] < 4
+    assert got["shortest"]["depot_to_suspect_unreachable"] == 0 == got["shortest"]["tour_unreachable"]
+
+
+def test_cli_map_show_stats(city, banks, tmp_path, capsys):
+    from swarmjax.cli import main
+    from swarmjax.maps import save_map
+    from swarmjax.maps.procedural import procedural_city
+    from swarmjax.scenario.banks import mission_distances
+
+    path = tmp_path / "city.npz"
+    save_map(path, city, procedural_city(1)[1])
+    assert main(["map", "show", str(path), "--stats", "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["map"]["street_nodes"] == city.n_nodes and shown["map"]["depot"] == int(city.depot)
+    for split in SPLITS:
+        assert shown["banks"][split] == json.loads(json.dumps(mission_distances(city, banks[split])))
+    assert main(["map", "show", str(path), "--stats"]) == 0
+    text = capsys.readouterr().out
+    assert "train bank: 30 scenarios" in text and "nearest-neighbour tour from the depot:  cautious mean" in text
+    assert main(["map", "show", str(tmp_path / "none.npz"), "--stats"]) == 2
+    assert capsys.readouterr().err.startswith("error: ")

@@ -4,7 +4,7 @@ A bank file (``.npz``) holds the stacked :data:`~swarmjax.scenario.types.SPEC_FI
 scenarios, one-line descriptions and the fingerprint of the map it was built for; routes are
 recomputed (Floyd-Warshall, eight scenarios at a time) when it is loaded. The package ships
 ``banks/train.npz`` (30 scenarios, one depot) and ``banks/test.npz`` (40 handcrafted, harder ones)
-for the embedded map, written by ``scripts/build_banks.py``. For any other map,
+for the default map (downtown Buffalo), written by ``scripts/build_banks.py``. For any other map,
 :func:`scenario_bank` draws banks of the same sizes deterministically from fixed seeds.
 
 Both banks come from the :data:`~swarmjax.scenario.generator.HARD` ranges (disjoint seeds); the
@@ -40,6 +40,7 @@ from swarmjax.scenario.generator import (
     sample_scenario,
     shortest_next_hops,
 )
+from swarmjax.scenario.routes import AGGRESSIVE, CAUTIOUS
 from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NAMES, ADV_NONE, ADV_SMOKE, SPEC_FIELDS, Scenario
 
 #: Version of the bank file layout.
@@ -298,9 +299,19 @@ def outside_ranges(bank: ScenarioBank, config: EnvConfig, ranges: ScenarioRanges
 
 
 def save_bank(
-    path: str | os.PathLike, city: CityMap, config: EnvConfig, scenarios: Scenario, descriptions, split: str
+    path: str | os.PathLike,
+    city: CityMap,
+    config: EnvConfig,
+    scenarios: Scenario,
+    descriptions,
+    split: str,
+    *,
+    ranges: ScenarioRanges | None = None,
 ) -> None:
-    """Write a bank file atomically (routes are not stored; they are recomputed on load)."""
+    """Write a bank file atomically (routes are not stored; they are recomputed on load).
+
+    ``ranges``, the distribution the scenarios were drawn from, is recorded (see :func:`bank_ranges`).
+    """
     arrays = _spec_arrays(scenarios)
     validate_arrays(arrays, city, config, str(path))
     if len(descriptions) != arrays["goal"].shape[0]:
@@ -310,6 +321,7 @@ def save_bank(
         "split": split,
         "map_fingerprint": map_fingerprint(city),
         "descriptions": list(descriptions),
+        "ranges": None if ranges is None else dataclasses.asdict(ranges),
     }
     with atomic_path(path, suffix=".npz") as tmp:
         np.savez_compressed(tmp, meta=np.array(json.dumps(meta)), **arrays)
@@ -333,6 +345,15 @@ def _read_bank_file(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
     return meta, data
 
 
+def bank_ranges(path: str | os.PathLike) -> ScenarioRanges | None:
+    """The :class:`ScenarioRanges` a bank file was drawn from, if it records them."""
+    meta, _ = _read_bank_file(Path(path))
+    fields = meta.get("ranges")
+    if fields is None:
+        return None
+    return ScenarioRanges(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
+
+
 def load_bank(path: str | os.PathLike, city: CityMap, config: EnvConfig) -> ScenarioBank:
     """Read and check a bank file for ``city``; raise :class:`SwarmjaxError` if it is unusable."""
     p = Path(path)
@@ -354,7 +375,7 @@ def load_bank(path: str | os.PathLike, city: CityMap, config: EnvConfig) -> Scen
 
 
 def shipped_bank_path(split: str) -> Path:
-    """Where the package keeps the bank file of ``split`` for the embedded map."""
+    """Where the package keeps the bank file of ``split`` for the default map."""
     return Path(str(files("swarmjax.scenario") / "banks" / f"{split}.npz"))
 
 
@@ -388,6 +409,96 @@ def scenario_bank(city: CityMap, config: EnvConfig, split: str, size: int | None
     arrays = _spec_arrays(scenarios)
     descriptions = tuple(describe(arrays, i, config) for i in range(size))
     return ScenarioBank(scenarios, descriptions, split, f"sampled: seeds {seed}..{seed + size - 1}")
+
+
+def nearest_neighbour_tour(start: np.ndarray, between: np.ndarray) -> float:
+    """Length of the greedy tour that always goes on to the nearest unvisited suspect.
+
+    Args:
+        start: ``f[K]`` distance from the start to each of ``K`` suspects.
+        between: ``f[K, K]`` distance from suspect i to suspect j.
+
+    Returns:
+        The open tour's length (no way back), ``inf`` if some suspect cannot be reached.
+    """
+    left = np.ones(len(start), bool)
+    here, total = start, 0.0
+    while left.any():
+        j = int(np.argmin(np.where(left, here, np.inf)))
+        if not left[j] or not np.isfinite(here[j]):
+            return float("inf")
+        total += float(here[j])
+        left[j] = False
+        here = between[j]
+    return total
+
+
+def mission_distances(city: CityMap, bank: ScenarioBank) -> dict:
+    """How far the suspects of ``bank`` lie from the depot and from each other (the paper's §5.D figures).
+
+    Street distances come from the bank's route tables (``route_dist[path_class, node, suspect]``),
+    on two path classes: ``cautious``, which avoids every street near the scenario's hazards (a
+    suspect they cut off is unreachable, and left out of the means), and ``shortest`` (the
+    aggressive class), the shortest street path with the hazards ignored. Between two suspects they
+    run from one's entrance to the other's, in both directions. ``straight`` lines join the depot
+    node to the building centroids, and centroids to each other. The tour starts at the depot,
+    always goes on to the nearest unvisited suspect on the class's streets, and ends at the last one.
+
+    Returns:
+        ``scenarios``, ``suspects_mean`` (active suspects per scenario), ``straight`` (its
+        ``depot_to_suspect_m`` and ``between_suspects_m``), and per path class (``cautious``,
+        ``shortest``): ``depot_to_suspect_m`` (mean over reachable depot-suspect pairs) with
+        ``depot_to_suspect_unreachable`` (the share that are not), ``between_suspects_m`` (mean over
+        reachable ordered pairs) with ``between_suspects_unreachable``, ``tour_mean_m`` and
+        ``tour_max_m`` over the scenarios whose tour reaches every suspect, and ``tour_unreachable``
+        (how many do not).
+    """
+    sc = bank.scenarios
+    active = np.asarray(sc.bld_mask)
+    bld = np.asarray(sc.bld)
+    depot = np.asarray(sc.depot)
+    rows = np.arange(len(depot))
+    entrance = np.asarray(city.bld_entrance)[bld]  # [S, B]
+    pairs = active[:, :, None] & active[:, None, :] & ~np.eye(active.shape[1], dtype=bool)
+    centroid = np.asarray(city.bld_xy, np.float64)[bld]  # [S, B, 2]
+    depot_xy = np.asarray(city.node_xy, np.float64)[depot]
+
+    def reachable_mean(values: np.ndarray, where: np.ndarray) -> tuple[float, float]:
+        chosen = values[where]
+        finite = np.isfinite(chosen)
+        return float(chosen[finite].mean()) if finite.any() else float("inf"), float(1.0 - finite.mean())
+
+    def on_streets(path_class: int) -> dict:
+        dist = np.asarray(sc.route_dist, np.float64)[:, path_class]  # [S, N, B]
+        to_suspect = dist[rows, depot]  # [S, B]
+        between = dist[rows[:, None], entrance]  # [S, from, to]
+        tours = np.array(
+            [nearest_neighbour_tour(to_suspect[i][active[i]], between[i][np.ix_(active[i], active[i])]) for i in rows]
+        )
+        done = np.isfinite(tours)
+        to_mean, to_unreachable = reachable_mean(to_suspect, active)
+        between_mean, between_unreachable = reachable_mean(between, pairs)
+        return {
+            "depot_to_suspect_m": to_mean,
+            "depot_to_suspect_unreachable": to_unreachable,
+            "between_suspects_m": between_mean,
+            "between_suspects_unreachable": between_unreachable,
+            "tour_mean_m": float(tours[done].mean()) if done.any() else float("inf"),
+            "tour_max_m": float(tours[done].max()) if done.any() else float("inf"),
+            "tour_unreachable": int((~done).sum()),
+        }
+
+    straight_between = np.linalg.norm(centroid[:, :, None] - centroid[:, None, :], axis=-1)
+    return {
+        "scenarios": int(len(rows)),
+        "suspects_mean": float(active.sum(1).mean()),
+        "straight": {
+            "depot_to_suspect_m": float(np.linalg.norm(centroid - depot_xy[:, None], axis=-1)[active].mean()),
+            "between_suspects_m": float(straight_between[pairs].mean()),
+        },
+        "cautious": on_streets(CAUTIOUS),
+        "shortest": on_streets(AGGRESSIVE),
+    }
 
 
 def config_matches_shipped(config: EnvConfig) -> bool:
