@@ -1,8 +1,10 @@
-"""``swarmjax map import|show``: compile a city from OpenStreetMap, or draw a compiled one."""
+"""``swarmjax map import|show``: compile a city from OpenStreetMap, or describe and draw a compiled one."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 import time
 
 from swarmjax.errors import SwarmjaxError
@@ -28,9 +30,14 @@ def register(sub) -> None:
     imp.add_argument("--out", required=True, help="where to write MAP.npz")
     imp.set_defaults(func=_import)
 
-    show = msub.add_parser("show", help="draw a compiled map to a PNG")
-    show.add_argument("map", help="a compiled MAP.npz")
-    show.add_argument("--png", required=True, help="where to write the picture")
+    show = msub.add_parser("show", help="describe a compiled map, draw it to a PNG, measure its missions")
+    show.add_argument("map", help="a compiled MAP.npz or an embedded map: buffalo, helsinki, kotka")
+    show.add_argument("--png", help="where to write the picture")
+    show.add_argument(
+        "--stats", action="store_true",
+        help="the distances of the train and test scenarios: depot to suspects, between suspects, the tour of all",
+    )
+    show.add_argument("--json", action="store_true", help="print one JSON object")
     show.set_defaults(func=_show)
 
 
@@ -77,12 +84,61 @@ def _import(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from swarmjax.maps import load_map
-    from swarmjax.maps.plot import save_map_png
+    from swarmjax.maps import open_map
 
-    if not args.png.endswith(".png"):
+    if args.png is not None and not args.png.endswith(".png"):
         raise SwarmjaxError(f"--png {args.png!r} must end in .png")
-    city, info = load_map(args.map)
-    save_map_png(args.png, city, info)
-    print(f"{args.png}: {info.name}, {city.n_nodes} street nodes, {city.n_buildings} buildings")
+    city, info = open_map(args.map)
+    w, h = (float(v) for v in city.extent)
+    facts = {
+        "name": info.name,
+        "source": info.source,
+        "street_nodes": city.n_nodes,
+        "n_max": city.n_max,
+        "buildings": city.n_buildings,
+        "b_max": city.b_max,
+        "extent_m": [w, h],
+        "depot": int(city.depot),
+        "attribution": info.attribution,
+    }
+    if args.png is not None:
+        from swarmjax.maps.plot import save_map_png
+
+        save_map_png(args.png, city, info)
+    stats = _mission_stats(city) if args.stats else None
+    if args.json:
+        sys.stdout.write(json.dumps({"map": facts} | ({"banks": stats} if stats else {}), indent=2) + "\n")
+        return 0
+    print(
+        f"{info.name}: {city.n_nodes} street nodes (N_max {city.n_max}), {city.n_buildings} buildings "
+        f"(B_max {city.b_max}), {w:.0f} x {h:.0f} m, depot node {int(city.depot)}. {info.attribution}"
+    )
+    if args.png is not None:
+        print(f"wrote {args.png}")
+    for split, d in (stats or {}).items():
+        print(_stats_text(split, d))
     return 0
+
+
+def _mission_stats(city) -> dict:
+    from swarmjax.env import EnvConfig
+    from swarmjax.scenario.banks import SPLITS, mission_distances, scenario_bank
+
+    return {split: mission_distances(city, scenario_bank(city, EnvConfig(), split)) for split in SPLITS}
+
+
+def _stats_text(split: str, d: dict) -> str:
+    c, s, line = d["cautious"], d["shortest"], d["straight"]
+    cut = lambda share: f" ({100 * share:.0f} % cut off)" if share else ""  # noqa: E731
+    return "\n".join(
+        [
+            f"{split} bank: {d['scenarios']} scenarios, {d['suspects_mean']:.1f} suspects each",
+            f"  depot -> suspect:  cautious {c['depot_to_suspect_m']:.0f} m{cut(c['depot_to_suspect_unreachable'])}, "
+            f"shortest {s['depot_to_suspect_m']:.0f} m, straight {line['depot_to_suspect_m']:.0f} m",
+            f"  between suspects:  cautious {c['between_suspects_m']:.0f} m{cut(c['between_suspects_unreachable'])}, "
+            f"shortest {s['between_suspects_m']:.0f} m, straight {line['between_suspects_m']:.0f} m",
+            f"  nearest-neighbour tour from the depot:  cautious mean {c['tour_mean_m']:.0f} m, max "
+            f"{c['tour_max_m']:.0f} m ({c['tour_unreachable']} of {d['scenarios']} cut off); shortest mean "
+            f"{s['tour_mean_m']:.0f} m, max {s['tour_max_m']:.0f} m",
+        ]
+    )
