@@ -57,7 +57,7 @@ def test_the_same_talents_meet_the_same_episodes():
     from swarmjax.env import EnvConfig, SwarmEnv
     from swarmjax.maps import default_map
     from swarmjax.scenario.banks import scenario_bank
-    from swarmjax.study.sensitivity import greedy_success
+    from swarmjax.study.sensitivity import greedy_outcomes
 
     import jax
 
@@ -65,15 +65,17 @@ def test_the_same_talents_meet_the_same_episodes():
     bank = scenario_bank(city, EnvConfig(), "train").generator()
     env = SwarmEnv(city, EnvConfig(), bank)
     design = [0.5, 25.0, 8_000.0]
-    success = greedy_success(env, bank, [design, design], jax.random.key(3), 6)
-    np.testing.assert_array_equal(success[0], success[1])
+    out = greedy_outcomes(env, bank, [design, design], jax.random.key(3), 6)
+    np.testing.assert_array_equal(out["success"][0], out["success"][1])
+    np.testing.assert_array_equal(out["reward"][0], out["reward"][1])
 
 
-def test_the_fixed_design_is_the_best_scored_candidate():
-    along = [{"talents": {"search_speed": s}, "success": r} for s, r in ((0.1, 0.5), (0.5, 0.7), (0.9, 0.7))]
+def test_the_fixed_design_is_the_best_scored_candidate_and_reward_breaks_ties():
+    rows = ((0.1, 0.5, 1.6), (0.5, 0.7, 1.2), (0.9, 0.7, 1.3))
+    along = [{"talents": {"search_speed": s}, "success": r, "reward": w} for s, r, w in rows]
     chosen = select_fixed_design({"along_5km_curve": along})
-    assert chosen["chosen"] == 1 and chosen["scores"] == [0.5, 0.7, 0.7]
-    assert chosen["talents"] == {"search_speed": 0.5}
+    assert chosen["chosen"] == 2 and chosen["scores"] == [0.5, 0.7, 0.7]
+    assert chosen["talents"] == {"search_speed": 0.9}
 
 
 def test_the_paired_interval_is_the_t_interval_of_the_differences():

@@ -43,6 +43,7 @@ def test_the_report_names_the_sensitivity_the_fixed_designs_choice_and_the_paire
     selection = report["fixed"]["selection"]
     assert len(selection["candidates"]) == len(selection["scores"]) == cfg.sensitivity_points
     assert selection["scores"][selection["chosen"]] == max(selection["scores"])
+    assert len(selection["rewards"]) == cfg.sensitivity_points
     # The fixed training flew the chosen candidate, a 5 km point of the study's own Pareto model.
     chosen = selection["candidates"][selection["chosen"]]
     assert report["fixed_talents"] == pytest.approx(chosen, rel=1e-6)

@@ -414,12 +414,12 @@ def _markdown(r: dict, results: dict) -> str:
         f"held: {sens['range_15km_minus_5km']:+.3f} [{fmt(lo, 3)}, {fmt(hi, 3)}] ({sens['episodes']} paired episodes "
         f"per point); spread along the {sens['range_m'] / 1000:g} km curve: {sens['along_5km_spread']:.3f}.",
         "",
-        "| candidate fixed design | search | cruise (m/s) | range (km) | greedy success |",
-        "|---|---|---|---|---|",
+        "| candidate fixed design | search | cruise (m/s) | range (km) | greedy success | greedy reward |",
+        "|---|---|---|---|---|---|",
         *(
             f"| {i}{' (chosen)' if i == sel['chosen'] else ''} | {c['search_speed']:.2f} | "
-            f"{c['cruise_speed_mps']:.1f} | {c['range_m'] / 1000:.2f} | {score:.3f} |"
-            for i, (c, score) in enumerate(zip(sel["candidates"], sel["scores"]))
+            f"{c['cruise_speed_mps']:.1f} | {c['range_m'] / 1000:.2f} | {score:.3f} | {reward:.3f} |"
+            for i, (c, score, reward) in enumerate(zip(sel["candidates"], sel["scores"], sel["rewards"]))
         ),
         "",
         f"Decisions per test episode: co-design {r['decisions_per_episode']['codesign']:.1f}, fixed "

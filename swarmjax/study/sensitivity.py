@@ -85,22 +85,25 @@ def iso_range_points(model, range_m: float, points: int, grid: int = 201) -> tup
     return talents[picked], y[picked]
 
 
-def greedy_success(env: SwarmEnv, bank: BankGenerator, talents, key: jax.Array, episodes: int) -> np.ndarray:
-    """``bool[M, episodes]``: whether the greedy commander rescues the victim flying each of the
-    ``M`` talent points, all on the same ``episodes`` episodes (paired), in one program."""
+def greedy_outcomes(
+    env: SwarmEnv, bank: BankGenerator, talents, key: jax.Array, episodes: int
+) -> dict[str, np.ndarray]:
+    """The greedy commander flying each of the ``M`` talent points, all on the same ``episodes``
+    episodes (paired), in one program: ``success bool[M, episodes]`` and ``reward f32[M, episodes]``."""
     talents = jnp.asarray(talents, jnp.float32)
     entrant = Entrant(lambda _pp, k, obs: greedy_policy(k, obs), seeds=talents.shape[0], talents=talents)
     same_episodes = jnp.broadcast_to(key, (talents.shape[0],) + key.shape)
     (out,), _ = jax.jit(lambda keys: play(env, bank, [entrant], [keys], episodes))(same_episodes)
-    return np.asarray(out["success"], bool)
+    return {"success": np.asarray(out["success"], bool), "reward": np.asarray(out["reward"], np.float64)}
 
 
-def _point(talents: np.ndarray, success: np.ndarray) -> dict[str, Any]:
+def _point(talents: np.ndarray, success: np.ndarray, reward: np.ndarray) -> dict[str, Any]:
     rate = success.astype(np.float64)
     return {
         "talents": dict(zip(TALENT_NAMES, map(float, talents))),
         "success": float(rate.mean()),
         "ci95": _bernoulli_interval(rate),
+        "reward": float(reward.mean()),
     }
 
 
@@ -126,11 +129,11 @@ def talent_sensitivity(env: SwarmEnv, bank: BankGenerator, model, cfg: Sensitivi
     square = np.stack(np.meshgrid(axis, axis, indexing="ij"), axis=-1).reshape(-1, 2)
     surface = np.asarray(jax.jit(decode)(model, square))
     points = np.concatenate([curve, far, surface])
-    success = greedy_success(env, bank, points, jax.random.key(cfg.seed), cfg.episodes)
+    out = greedy_outcomes(env, bank, points, jax.random.key(cfg.seed), cfg.episodes)
+    success, reward = out["success"], out["reward"]
     n = len(curve)
-    near, long, on_surface = success[:n], success[n : 2 * n], success[2 * n :]
-    gain = (long.astype(np.float64) - near.astype(np.float64)).reshape(-1)
-    along = [_point(t, s) for t, s in zip(curve, near)]
+    gain = (success[n : 2 * n].astype(np.float64) - success[:n].astype(np.float64)).reshape(-1)
+    along = [_point(*row) for row in zip(curve, success[:n], reward[:n])]
     rates = [p["success"] for p in along]
     return {
         "range_m": cfg.range_m,
@@ -140,21 +143,27 @@ def talent_sensitivity(env: SwarmEnv, bank: BankGenerator, model, cfg: Sensitivi
         "ci95": interval95(list(gain)),
         "along_5km_curve": along,
         "along_5km_spread": float(max(rates) - min(rates)),
-        "at_long_range": [_point(t, s) for t, s in zip(far, long)],
-        "surface": [{**_point(t, s), "y": list(map(float, y))} for t, s, y in zip(surface, on_surface, square)],
+        "at_long_range": [_point(*row) for row in zip(far, success[n : 2 * n], reward[n : 2 * n])],
+        "surface": [
+            {**_point(*row), "y": list(map(float, y))}
+            for row, y in zip(zip(surface, success[2 * n :], reward[2 * n :]), square)
+        ],
     }
 
 
 def select_fixed_design(sensitivity: dict[str, Any]) -> dict[str, Any]:
     """The paper's baseline from a sensitivity map: of the points along the fixed range's curve,
-    the one the greedy commander rescues most with on the training scenarios (ties: the first).
-    Returns ``{"candidates": [talents...], "scores": [...], "chosen": i, "talents": {...}}``."""
+    the one the greedy commander rescues most with on the training scenarios; among equal rates,
+    the one with the highest mean reward (the paper's Eq. 12: faster rescues, more robots back).
+    Returns ``{"candidates": [talents...], "scores": [...], "rewards": [...], "chosen": i, "talents": {...}}``."""
     along = sensitivity["along_5km_curve"]
     scores = [p["success"] for p in along]
-    chosen = int(np.argmax(scores))
+    rewards = [p["reward"] for p in along]
+    chosen = max(range(len(along)), key=lambda i: (scores[i], rewards[i]))
     return {
         "candidates": [p["talents"] for p in along],
         "scores": scores,
+        "rewards": rewards,
         "chosen": chosen,
         "talents": along[chosen]["talents"],
         "scored_on": "training scenarios, greedy commander",
