@@ -4,7 +4,7 @@ See :class:`SwarmEnv` for the API and ``docs/simulator.md`` for the model.
 """
 
 from swarmjax.env.baselines import greedy_policy, random_policy
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.env.env import SwarmEnv
 from swarmjax.env.types import (
     FIRST,

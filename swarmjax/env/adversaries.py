@@ -22,7 +22,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from swarmjax._threefry import threefry2x32, unit_float
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.env.types import Adversaries, Platoons
 from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NONE, ADV_SMOKE, Scenario
 

@@ -23,7 +23,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from swarmjax.env import adversaries, search
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.env.types import DEAD, IDLE, MOVING, SEARCHING, TALENT_CRUISE, Adversaries, Platoons, State
 from swarmjax.maps.citymap import CityMap
 from swarmjax.scenario.types import Scenario

@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from swarmjax.env import adversaries, dynamics, search
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.env.observe import observe
 from swarmjax.env.types import (
     DEAD,
@@ -55,7 +55,7 @@ class SwarmEnv:
 
     Args:
         city: the street map (:class:`~swarmjax.maps.citymap.CityMap`).
-        config: static slot counts and physics (:class:`~swarmjax.env.config.EnvConfig`).
+        config: static slot counts and physics (:class:`~swarmjax.config.EnvConfig`).
         generator: ``generator(key) -> Scenario`` (routes attached), e.g. a
             :class:`~swarmjax.scenario.generator.BankGenerator` or the default
             :class:`~swarmjax.scenario.generator.ScenarioSampler`.

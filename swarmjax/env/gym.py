@@ -14,7 +14,7 @@ import jax
 import numpy as np
 from gymnasium import spaces
 
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.env.env import SwarmEnv
 from swarmjax.env.types import EnvParams
 from swarmjax.maps.citymap import CityMap

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.env.dynamics import is_uav, platoon_xy
 from swarmjax.env.types import DEAD, Observation, State
 from swarmjax.maps.citymap import CityMap

@@ -17,7 +17,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 from flax import struct
 
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.env.types import SEARCHING, TALENT_SEARCH, Platoons, Search
 from swarmjax.maps.citymap import CityMap
 from swarmjax.scenario.types import Scenario

@@ -5,7 +5,7 @@ names and shapes below are what the GCAPCN encoders read. Shapes are per environ
 environments prepend batch axes.
 
 Slot counts (``U`` UAV platoons, ``G`` UGV platoons, ``B`` suspect-building slots, ``A`` adversary
-slots) come from :class:`swarmjax.env.config.EnvConfig`; the action space is ``3 * B``: index
+slots) come from :class:`swarmjax.config.EnvConfig`; the action space is ``3 * B``: index
 ``c * B + b`` sends the acting platoon to suspect slot ``b`` by path class ``c`` (0 aggressive,
 1 normal, 2 cautious).
 """

@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from swarmjax._compile import cpu_tuned_jit
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path
 from swarmjax.maps.citymap import CityMap

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.citymap import CityMap
 from swarmjax.scenario.routes import compute_routes, floyd_warshall, segment_point_distance

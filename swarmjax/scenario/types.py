@@ -1,6 +1,6 @@
 """The mission a simulator episode plays out: a :class:`Scenario` pytree of fixed-shape arrays.
 
-All entities are padded to the slot counts of :class:`~swarmjax.env.config.EnvConfig` (``B`` suspect
+All entities are padded to the slot counts of :class:`~swarmjax.config.EnvConfig` (``B`` suspect
 slots, ``A`` adversary slots with ``K`` patrol waypoints, ``P = U + G`` platoon slots, UAVs first),
 with masks or zero counts marking the unused slots. A stacked scenario (leading axis ``S``) is a
 bank; indexing it gives one scenario without retracing anything.
