@@ -684,7 +684,8 @@ def run_nested(out: str | Path, cfg: NestedConfig, *, compare: bool = False, log
         open_map(cfg.map_path)  # a bad map fails here, before any stage starts
     t0 = time.perf_counter()
     stages = nested_stages(cfg, compare=compare, log=log, progress=progress)
-    results = run_stages(out, stages, dataclasses.asdict(cfg), log=log)
-    write_report(Path(out), cfg, results, wall_s=time.perf_counter() - t0)
+    config = dataclasses.asdict(cfg)
+    results = run_stages(out, stages, config, log=log)
+    write_report(Path(out), config, cfg.train_config().to_dict(), results, wall_s=time.perf_counter() - t0)
     log(f"report: {Path(out) / 'report.md'}")
     return json.loads((Path(out) / "report.json").read_text())

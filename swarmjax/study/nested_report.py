@@ -4,10 +4,9 @@ result, ``report.json``, ``report.md`` and the figures (see :mod:`swarmjax.study
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -24,9 +23,6 @@ from swarmjax.study.report import (
     save_talent_plane,
     talent_plane,
 )
-
-if TYPE_CHECKING:
-    from swarmjax.study.nested import NestedConfig
 
 
 def paper_protocol_cost(
@@ -79,13 +75,13 @@ def paper_protocol_cost(
     }
 
 
-def cost_model(results: dict, cfg: NestedConfig) -> dict:
+def cost_model(results: dict, train_config: dict) -> dict:
     """The measured per-design cost extrapolated to the paper's protocol on this machine.
 
     A design's training under the paper's protocol is 20,000 episodes of the measured decisions
     per episode; the designs train side by side as the fastest measured population size does, at
     its rate over all lanes, plus each design's share of initialising and scoring; 120 x 40 such
-    designs are the nested run.
+    designs are the nested run. ``train_config`` is each design's :class:`TrainConfig` as a dict.
     """
     rows = results["throughput"]["rows"]
     fastest = max(rows, key=lambda r: r["steps_per_s"])
@@ -96,7 +92,7 @@ def cost_model(results: dict, cfg: NestedConfig) -> dict:
         **paper_protocol_cost(
             fastest["steps_per_s"], fastest["population"], dpe, results["throughput"]["other_s_per_design"]
         ),
-        "network": {k: cfg.train_config().to_dict()[k] for k in ("width", "heads", "moments", "hops", "layers")},
+        "network": {k: train_config[k] for k in ("width", "heads", "moments", "hops", "layers")},
         "measured_population": fastest["population"],
     }
 
@@ -129,8 +125,12 @@ def comparison_statement(nested: dict, comparison: dict | None) -> str:
     return " ".join(parts)
 
 
-def write_report(root: Path, cfg: NestedConfig, results: dict[str, Any], *, wall_s: float) -> dict:
-    """Write ``report.json``, ``report.md`` and the figures into ``root``; returns the report."""
+def write_report(root: Path, config: dict, train_config: dict, results: dict[str, Any], *, wall_s: float) -> dict:
+    """Write ``report.json``, ``report.md`` and the figures into ``root``; returns the report.
+
+    ``config`` is the study's :class:`~swarmjax.study.nested.NestedConfig` and ``train_config`` each
+    design's :class:`~swarmjax.train.config.TrainConfig`, both as dicts.
+    """
     from swarmjax.bench.common import device_info
 
     history = json.loads(Path(results["search"]["history"]).read_text())
@@ -169,12 +169,12 @@ def write_report(root: Path, cfg: NestedConfig, results: dict[str, Any], *, wall
             "generation_seconds": search["generation_seconds"],
         },
         "throughput": results["throughput"]["rows"],
-        "cost_model": cost_model(results, cfg),
+        "cost_model": cost_model(results, train_config),
         "comparison": comparison,
         "timings_s": {**stage_s, "total": float(sum(stage_s.values())), "this_run": wall_s},
         "figures": figures,
-        "config": dataclasses.asdict(cfg),
-        "train_config": cfg.train_config().to_dict(),
+        "config": config,
+        "train_config": train_config,
         "device": device_info(),
         "effect": comparison_statement(nested, comparison),
     }
