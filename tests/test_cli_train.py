@@ -151,7 +151,7 @@ def test_set_reaches_the_training_config_and_its_own_flags_are_refused(command, 
     args = [*command, "--devices", "1", "--out", str(tmp_path / "run")]
     assert main([*args, "--set", "greedy_prior=6", "--set", "lr=5e-4", "--steps", "8192"]) == 2
     [config] = seen
-    assert (config.greedy_prior, config.lr, config.total_steps, config.mode) == (6.0, 5e-4, 8192, "fixed")
+    assert (config.network.greedy_prior, config.lr, config.total_steps, config.mode) == (6.0, 5e-4, 8192, "fixed")
     capsys.readouterr()
     assert main([*args, "--set", "total_steps=8192"]) == 2
     assert main([*args, "--set", "mode=codesign"]) == 2

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from swarmjax.errors import SwarmjaxError
 from swarmjax.study.ablations import AblationConfig
-from swarmjax.train.config import parse_overrides
+from swarmjax.train.config import QUICK, TrainConfig, parse_overrides
 
 EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
 
@@ -22,8 +22,20 @@ def test_overrides_take_their_fields_types_and_reach_every_variant():
     cfg = AblationConfig(variants=("codesign", "fixed_talents"), transfers=(), overrides=overrides)
     for variant in cfg.variants:
         train = cfg.train_config(variant)
-        assert (train.num_steps, train.lr, train.anneal_lr, train.encoder) == (16, 5e-4, False, "mlp")
+        assert (train.num_steps, train.lr, train.anneal_lr, train.network.encoder) == (16, 5e-4, False, "mlp")
     assert cfg.train_config("fixed_talents").mode == "fixed"
+
+
+def test_the_network_settings_read_and_write_flat():
+    config = QUICK.replace(width=16, heads=2, lr=5e-4)
+    assert (config.network.width, config.network.heads, config.network.hops, config.lr) == (16, 2, 1, 5e-4)
+    flat = config.to_dict()
+    assert "network" not in flat and (flat["width"], flat["lr"]) == (16, 5e-4)
+    assert TrainConfig.from_dict(json.loads(json.dumps(flat))) == config
+    with pytest.raises(SwarmjaxError, match="divisible by heads"):
+        QUICK.replace(heads=5)
+    with pytest.raises(SwarmjaxError, match="unknown training settings: network"):
+        TrainConfig.from_dict({"network": {}})
 
 
 @given(

@@ -1,6 +1,7 @@
 """The talent-infused actor-critic: shapes, masking, the hybrid distribution, the decoder, GCAPCN equivariance,
 the dense layer's gradient."""
 
+import dataclasses
 import functools
 import math
 
@@ -18,6 +19,7 @@ from swarmjax.policy import (
     GCAPCN,
     MASKED_LOGIT,
     ActorCritic,
+    NetworkConfig,
     TalentHead,
     decode_sample,
     hybrid_entropy,
@@ -69,7 +71,7 @@ def stand_in_decode(y):
 
 @pytest.fixture(scope="module")
 def model():
-    net = ActorCritic(width=16, moments=2, hops=2, layers=1, heads=2)
+    net = ActorCritic(NetworkConfig(width=16, moments=2, hops=2, layers=1, heads=2))
     obs = random_obs(jax.random.PRNGKey(0))
     params = jax.jit(net.init)(jax.random.PRNGKey(1), obs, jnp.zeros(E, bool))
     apply = jax.jit(net.apply)
@@ -284,7 +286,7 @@ OPTIONS = [{"greedy_prior": 3.0}, {"pointer_init_scale": 0.01}, {"shared_encoder
 @pytest.mark.parametrize("kwargs", ABLATIONS + OPTIONS)
 def test_ablation_networks_keep_the_interface(kwargs):
     obs = random_obs(jax.random.PRNGKey(3))
-    net = ActorCritic(width=8, moments=1, hops=1, heads=2, **kwargs)
+    net = ActorCritic(NetworkConfig(width=8, moments=1, hops=1, heads=2, **kwargs))
     params = net.init(jax.random.PRNGKey(0), obs, jnp.ones(E, bool))
     logits, value, _ = net.apply(params, obs, jnp.ones(E, bool))
     assert logits.shape == (E, 3 * B) and value.shape == (E,)
@@ -297,8 +299,8 @@ def test_greedy_prior_adds_its_learned_weight_to_the_greedy_order_alone():
 
     obs = random_obs(jax.random.PRNGKey(5), batch=(2, 3))
     undecided = jnp.zeros((2, 3), bool)
-    plain = ActorCritic(width=8, moments=1, hops=1, heads=2)
-    prior = plain.clone(greedy_prior=2.5)
+    plain = ActorCritic(NetworkConfig(width=8, moments=1, hops=1, heads=2))
+    prior = ActorCritic(dataclasses.replace(plain.net, greedy_prior=2.5))
     params = plain.init(jax.random.PRNGKey(0), obs, undecided)
     assert float(prior.init(jax.random.PRNGKey(0), obs, undecided)["params"]["greedy_weight"]) == 2.5
     logits, value, _ = plain.apply(params, obs, undecided)
@@ -314,8 +316,8 @@ def test_greedy_prior_adds_its_learned_weight_to_the_greedy_order_alone():
 def test_a_critic_with_encoders_of_its_own_leaves_the_actor_as_it_is():
     obs = random_obs(jax.random.PRNGKey(7))
     undecided = jnp.zeros(E, bool)
-    shared = ActorCritic(width=8, moments=1, hops=1, heads=2)
-    own = shared.clone(shared_encoders=False)
+    shared = ActorCritic(NetworkConfig(width=8, moments=1, hops=1, heads=2))
+    own = ActorCritic(dataclasses.replace(shared.net, shared_encoders=False))
     params = own.init(jax.random.PRNGKey(0), obs, undecided)
     critic_only = {name for name in params["params"] if name.startswith("critic_")}
     names = ("uav_encoder", "ugv_encoder", "bld_encoder", "adv_encoder", "acting_embed", "talent_embed")
@@ -338,7 +340,7 @@ def test_small_pointer_init_starts_the_policy_near_uniform():
     uniform = np.broadcast_to(1.0 / valid.sum(-1, keepdims=True), valid.shape)[valid]
 
     def largest_deviation(scale):
-        net = ActorCritic(width=8, moments=1, hops=1, heads=2, pointer_init_scale=scale)
+        net = ActorCritic(NetworkConfig(width=8, moments=1, hops=1, heads=2, pointer_init_scale=scale))
         logits, _, _ = net.apply(net.init(jax.random.PRNGKey(0), obs, undecided), obs, undecided)
         return np.abs(np.asarray(jax.nn.softmax(logits))[valid] / uniform - 1.0).max()
 

@@ -14,6 +14,7 @@ from flax import struct
 
 from swarmjax.env.types import FIRST, LAST, MID, EnvParams, Observation, TimeStep
 from swarmjax.train.checkpoint import CheckpointStore
+from swarmjax.policy import NetworkConfig
 from swarmjax.train.config import TrainConfig
 from swarmjax.train.ppo import gae, make_train, make_trainer
 from swarmjax.train.run import over_seeds
@@ -83,7 +84,7 @@ def stand_in_decode(y):
 
 TINY = TrainConfig(
     total_steps=32 * 8 * 8, num_envs=32, num_steps=8, update_epochs=2, num_minibatches=2,
-    width=8, moments=2, hops=1, heads=2, lr=3e-3, anneal_lr=False,  # runs of any length share one program
+    network=NetworkConfig(width=8, moments=2, hops=1, heads=2), lr=3e-3, anneal_lr=False,  # any length: one program
 )  # fmt: skip
 
 

@@ -113,7 +113,8 @@ def test_overrides_reach_both_trainings_but_not_what_the_study_sets(tmp_path):
     cfg = StudyConfig(overrides=(("greedy_prior", 6.0),), steps=8192)
     for mode in ("codesign", "fixed"):
         train = cfg.train_config(mode)
-        assert (train.mode, train.greedy_prior, train.total_steps, train.fixed_range_m) == (mode, 6.0, 8192, 5000.0)
+        assert (train.mode, train.total_steps, train.fixed_range_m) == (mode, 8192, 5000.0)
+        assert train.network.greedy_prior == 6.0
     assert cfg.record()["overrides"] == (("greedy_prior", 6.0),) and "overrides" not in StudyConfig().record()
     for field in ("mode", "fixed_range_m", "total_steps"):
         with pytest.raises(SwarmjaxError, match=f"the study sets {field} itself"):

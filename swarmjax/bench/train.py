@@ -115,7 +115,8 @@ def _sb3_timer(config, steps: int, network: str) -> tuple[Callable[[], float] | 
     if network == "gcapcn":
         from swarmjax.bench.sb3_gcapcn import GcapcnExtractor
 
-        sizes = {"width": config.width, "moments": config.moments, "hops": config.hops}
+        net = config.network
+        sizes = {"width": net.width, "moments": net.moments, "hops": net.hops}
         kwargs = {
             "policy_kwargs": {
                 "features_extractor_class": GcapcnExtractor, "features_extractor_kwargs": sizes, "net_arch": []
@@ -124,7 +125,7 @@ def _sb3_timer(config, steps: int, network: str) -> tuple[Callable[[], float] | 
             "batch_size": min(config.minibatch_size, n_steps),
         }
         note = (
-            f"SB3 PPO, GCAPCN encoders h={config.width}, {config.update_epochs} epochs, one env (the Gymnasium adapter)"
+            f"SB3 PPO, GCAPCN encoders h={net.width}, {config.update_epochs} epochs, one env (the Gymnasium adapter)"
         )
     else:
         kwargs = {"batch_size": 64}

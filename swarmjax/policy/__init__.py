@@ -1,6 +1,6 @@
 """The talent-infused GCAPCN actor-critic (paper §4) and its hybrid action distribution."""
 
-from swarmjax.policy.actor_critic import NUM_PATH_CLASSES, ActorCritic
+from swarmjax.policy.actor_critic import NUM_PATH_CLASSES, ActorCritic, NetworkConfig
 from swarmjax.policy.attention import MASKED_LOGIT, AttentionDecoder
 from swarmjax.policy.gcapcn import GCAPCN, laplacian, masked_mean
 from swarmjax.policy.talent import (
@@ -18,6 +18,7 @@ from swarmjax.policy.talent import (
 __all__ = [
     "NUM_PATH_CLASSES",
     "ActorCritic",
+    "NetworkConfig",
     "MASKED_LOGIT",
     "AttentionDecoder",
     "GCAPCN",

@@ -27,6 +27,7 @@ Choices beyond the paper (see ``docs/training.md``):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import flax.linen as nn
@@ -35,6 +36,7 @@ import jax.numpy as jnp
 
 from swarmjax.env.baselines import greedy_policy
 from swarmjax.env.types import Observation
+from swarmjax.errors import SwarmjaxError
 from swarmjax.policy.attention import MASKED_LOGIT, AttentionDecoder
 from swarmjax.policy.dense import Dense
 from swarmjax.policy.features import building_features
@@ -87,27 +89,36 @@ def greedy_orders(obs: Observation) -> jnp.ndarray:
     return jax.vmap(greedy_policy, in_axes=(None, 0))(None, flat).reshape(batch)
 
 
-class ActorCritic(nn.Module):
-    """Policy and value network.
+@dataclasses.dataclass(frozen=True)
+class NetworkConfig:
+    """The actor-critic's architecture: a frozen, hashable dataclass (static data of a compiled program).
 
     Attributes:
-        width: embedding length ``h`` (the paper: 128).
-        moments: GCAPCN moments ``P``.
+        width: embedding length ``h`` of every encoder and decoder (the paper: 128).
+        moments: GCAPCN statistical moments ``P``.
         hops: GCAPCN Laplacian powers ``K``.
         layers: GCAPCN capsule layers.
-        normalized_laplacian: GCAPCN filters with the normalised Laplacian.
-        heads: attention heads.
-        clip: tanh clipping ``C`` of the logits.
-        pointer_init_scale: initial scale of the decoders' pointer weights (small: a near-uniform
-            first policy; :class:`~swarmjax.policy.attention.AttentionDecoder`).
-        talent_init_log_std: initial log-std of the talent head.
-        encoder: ``"gcapcn"`` (the paper) or ``"mlp"`` (ablation: no graph convolution).
-        path_classes: 3 (choose the route class) or 1 (ablation: shortest routes only).
+        normalized_laplacian: GCAPCN filters with ``D^-1/2 (D - Omega) D^-1/2`` instead of the
+            paper's ``D - Omega`` (:func:`~swarmjax.policy.gcapcn.laplacian`).
+        heads: attention heads of the decoders.
+        logit_clip: tanh clipping ``C`` of the logits.
+        pointer_init_scale: initial scale of the decoders' pointer weights relative to LeCun
+            normal (small: the first policy is near uniform over the valid actions;
+            :class:`~swarmjax.policy.attention.AttentionDecoder`).
+        talent_init_log_std: initial log-std of the talent Normals.
+        encoder: node encoder, ``"gcapcn"`` (the paper) or ``"mlp"`` (ablation: no graph convolution).
+        path_classes: 3 (choose the route class, the paper) or 1 (ablation: shortest routes only).
         derived_features: append :func:`~swarmjax.policy.features.building_features` to the
-            building nodes (``False``: the paper's five features only).
+            building nodes: distance to the acting platoon, team goals, reachability per class
+            (``False``: the paper's five features only).
+        bomb_routes: with ``derived_features``, also whether each suspect's aggressive route
+            passes a bomb (:attr:`~swarmjax.env.types.Observation.bomb_route`; ``False``: the
+            paper's Table I features only, ablation).
         greedy_prior: initial weight of a learned logit bonus for the greedy commander's order
-            (a residual policy on the heuristic; 0: no bonus and no weight, the paper's network).
-        shared_encoders: the critic reads the actor's graph embeddings (``False``: its own).
+            (a residual policy on the heuristic; 0: no bonus and no weight, the paper's network;
+            see ``docs/training.md``).
+        shared_encoders: the critic reads the actor's graph embeddings (``False``: the critic has
+            its own, twice the network's cost).
     """
 
     width: int = 128
@@ -116,7 +127,7 @@ class ActorCritic(nn.Module):
     layers: int = 1
     normalized_laplacian: bool = False
     heads: int = 8
-    clip: float = 10.0
+    logit_clip: float = 10.0
     pointer_init_scale: float = 1.0
     talent_init_log_std: float = math.log(0.3)
     encoder: str = "gcapcn"
@@ -126,24 +137,41 @@ class ActorCritic(nn.Module):
     greedy_prior: float = 0.0
     shared_encoders: bool = True
 
-    def setup(self) -> None:
+    def __post_init__(self) -> None:
         if self.encoder not in ENCODERS:
-            raise ValueError(f"encoder must be one of {ENCODERS}, got {self.encoder!r}")
+            raise SwarmjaxError(f"encoder must be one of {', '.join(ENCODERS)}, got {self.encoder!r}")
         if self.path_classes not in (1, NUM_PATH_CLASSES):
-            raise ValueError(f"path_classes must be 1 or {NUM_PATH_CLASSES}, got {self.path_classes}")
+            raise SwarmjaxError(f"path_classes must be 1 or {NUM_PATH_CLASSES}, got {self.path_classes}")
+        for name in ("width", "moments", "layers", "heads"):
+            if getattr(self, name) < 1:
+                raise SwarmjaxError(f"NetworkConfig.{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("hops", "greedy_prior", "pointer_init_scale"):
+            if getattr(self, name) < 0:
+                raise SwarmjaxError(f"NetworkConfig.{name} must be non-negative, got {getattr(self, name)}")
+        if self.width % self.heads:
+            raise SwarmjaxError(f"width ({self.width}) must be divisible by heads ({self.heads})")
+
+
+class ActorCritic(nn.Module):
+    """Policy and value network of the architecture ``net``."""
+
+    net: NetworkConfig = NetworkConfig()
+
+    def setup(self) -> None:
+        net = self.net
 
         def encoder(name: str) -> nn.Module:
-            if self.encoder == "mlp":
-                return NodeMLP(self.width, name=name)
-            return GCAPCN(self.width, self.moments, self.hops, self.layers, self.normalized_laplacian, name=name)
+            if net.encoder == "mlp":
+                return NodeMLP(net.width, name=name)
+            return GCAPCN(net.width, net.moments, net.hops, net.layers, net.normalized_laplacian, name=name)
 
         # The actor's encoders and embeddings (``uav_encoder``, ..., ``talent_embed``) and, when
         # not shared, the critic's own set under the same names with ``critic_`` in front.
-        for prefix in EMBEDDING_SETS[: 1 if self.shared_encoders else 2]:
+        for prefix in EMBEDDING_SETS[: 1 if net.shared_encoders else 2]:
             for graph in GRAPHS:
                 setattr(self, f"{prefix}{graph}_encoder", encoder(f"{prefix}{graph}_encoder"))
-            setattr(self, f"{prefix}acting_embed", Dense(self.width))
-            setattr(self, f"{prefix}talent_embed", Dense(self.width))
+            setattr(self, f"{prefix}acting_embed", Dense(net.width))
+            setattr(self, f"{prefix}talent_embed", Dense(net.width))
         # One set of decoder weights per path class, evaluated as one batched op.
         self.decoders = nn.vmap(
             AttentionDecoder,
@@ -152,13 +180,13 @@ class ActorCritic(nn.Module):
             axis_size=NUM_PATH_CLASSES,
             variable_axes={"params": 0},
             split_rngs={"params": True},
-        )(self.width, self.heads, self.clip, self.pointer_init_scale)
-        self.value_hidden = Dense(self.width)
+        )(net.width, net.heads, net.logit_clip, net.pointer_init_scale)
+        self.value_hidden = Dense(net.width)
         self.value_out = Dense(1)
-        self.talent_head = TalentHead(init_log_std=self.talent_init_log_std)
-        self.undecided_talents = self.param("undecided_talents", nn.initializers.zeros, (self.width,))
-        if self.greedy_prior:
-            self.greedy_weight = self.param("greedy_weight", nn.initializers.constant(self.greedy_prior), ())
+        self.talent_head = TalentHead(init_log_std=net.talent_init_log_std)
+        self.undecided_talents = self.param("undecided_talents", nn.initializers.zeros, (net.width,))
+        if net.greedy_prior:
+            self.greedy_weight = self.param("greedy_weight", nn.initializers.constant(net.greedy_prior), ())
 
     def _embed(
         self, obs: Observation, buildings: jnp.ndarray, prefix: str
@@ -194,20 +222,21 @@ class ActorCritic(nn.Module):
             :data:`MASKED_LOGIT`, ``f32[...]`` values, and the (state-independent) talent
             distribution.
         """
-        buildings = building_features(obs, bomb_routes=self.bomb_routes) if self.derived_features else obs.buildings
+        net = self.net
+        buildings = building_features(obs, bomb_routes=net.bomb_routes) if net.derived_features else obs.buildings
         graphs, f_bld, f_tal = self._embed(obs, buildings, "")
         context = jnp.concatenate([*graphs, f_tal], -1)
 
         logits = self.decoders(context, f_bld, obs.bld_mask)  # [..., 3, B]
         logits = logits.reshape(*logits.shape[:-2], -1)
-        if self.greedy_prior:
+        if net.greedy_prior:
             logits = logits + self.greedy_weight * jax.nn.one_hot(greedy_orders(obs), logits.shape[-1])
         mask = obs.action_mask
-        if self.path_classes == 1:
+        if net.path_classes == 1:
             mask = restrict_to_shortest(mask, obs.buildings.shape[-2])
         logits = jnp.where(mask, logits, MASKED_LOGIT)
 
-        if not self.shared_encoders:
+        if not net.shared_encoders:
             graphs, _, f_tal = self._embed(obs, buildings, "critic_")
         f_tal = jnp.where(undecided[..., None], self.undecided_talents, f_tal)
         critic_in = jnp.concatenate([*graphs, f_tal], -1)

@@ -7,11 +7,10 @@ compiled training program: two runs with equal configs compile to the same code.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 from swarmjax.errors import SwarmjaxError
-from swarmjax.policy.actor_critic import ENCODERS, NUM_PATH_CLASSES
+from swarmjax.policy.actor_critic import NetworkConfig
 from swarmjax.scenario.banks import MAX_TRAIN_SCENARIOS
 
 MODES = ("codesign", "fixed")
@@ -19,7 +18,7 @@ MODES = ("codesign", "fixed")
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
-    """PPO and network hyper-parameters.
+    """PPO hyper-parameters and the network they train.
 
     Attributes:
         mode: ``"codesign"`` (talent head on) or ``"fixed"`` (the baseline design, talent head off).
@@ -37,38 +36,19 @@ class TrainConfig:
         ent_coef: entropy bonus.
         vf_coef: value-loss weight.
         max_grad_norm: global gradient-norm clipping.
-        width: embedding length ``h`` of every encoder and decoder.
-        moments: GCAPCN statistical moments ``P``.
-        hops: GCAPCN Laplacian powers ``K``.
-        layers: GCAPCN capsule layers.
-        normalized_laplacian: GCAPCN filters with ``D^-1/2 (D - Omega) D^-1/2`` instead of the
-            paper's ``D - Omega`` (:func:`~swarmjax.policy.gcapcn.laplacian`).
-        heads: attention heads of the decoders.
-        logit_clip: tanh clipping ``C`` of the logits.
-        pointer_init_scale: initial scale of the decoders' pointer weights relative to LeCun
-            normal (small: the first policy is near uniform over the valid actions).
-        talent_init_log_std: initial log-std of the talent Normals.
+        network: the actor-critic's architecture (:class:`~swarmjax.policy.NetworkConfig`). Its
+            fields read and write as if they were this class's own: ``replace(width=64)``,
+            ``--set width=64`` and the flat :meth:`to_dict` of a run's ``config.json``.
         fixed_range_m: flight range of the fixed design (``fixed`` mode): the Pareto point with
             this range (the paper: 5 km).
-        encoder: node encoder, ``"gcapcn"`` (the paper) or ``"mlp"`` (ablation).
-        path_classes: 3 (the paper) or 1 (ablation: shortest routes only).
-        derived_features: give the building encoder the features the policy derives from the
-            observation (distance to the acting platoon, team goals, reachability per class).
-        bomb_routes: with ``derived_features``, also whether each suspect's aggressive route
-            passes a bomb (:attr:`~swarmjax.env.types.Observation.bomb_route`; ``False``: the
-            paper's Table I features only, ablation).
         fresh_victims: draw each training episode's victim afresh among its scenario's suspects
             (``False``: the bank's one victim per scenario, as in the paper; ablation). See
             :class:`~swarmjax.scenario.generator.BankGenerator`.
-        greedy_prior: initial weight of the policy's learned logit bonus for the greedy
-            commander's order (0: off, the paper's network; see ``docs/training.md``).
         kickstart_coef: initial weight of a cross-entropy loss towards the greedy commander's
             order ("kickstarting", Schmitt et al. 2018): the heuristic teaches the network early
             and is gone by ``kickstart_fraction`` of the run, so the trained policy is the
             network alone (0: off, the paper's loss).
         kickstart_fraction: share of the updates over which that weight falls linearly to 0.
-        shared_encoders: actor and critic share the graph encoders (``False``: the critic has its
-            own, twice the network's cost).
         train_scenarios: training bank size: the paper's 30, or more scenarios drawn from the same
             distribution (:func:`~swarmjax.scenario.banks.scenario_bank`).
     """
@@ -88,49 +68,27 @@ class TrainConfig:
     ent_coef: float = 0.01
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
-    width: int = 128
-    moments: int = 3
-    hops: int = 2
-    layers: int = 1
-    normalized_laplacian: bool = False
-    heads: int = 8
-    logit_clip: float = 10.0
-    pointer_init_scale: float = 1.0
-    talent_init_log_std: float = math.log(0.3)
+    network: NetworkConfig = NetworkConfig()
     fixed_range_m: float = 5_000.0
-    encoder: str = "gcapcn"
-    path_classes: int = 3
-    derived_features: bool = True
-    bomb_routes: bool = True
     fresh_victims: bool = True
     train_scenarios: int = 30
-    greedy_prior: float = 0.0
     kickstart_coef: float = 0.0
     kickstart_fraction: float = 0.5
-    shared_encoders: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise SwarmjaxError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
-        if self.encoder not in ENCODERS:
-            raise SwarmjaxError(f"encoder must be one of {', '.join(ENCODERS)}, got {self.encoder!r}")
-        if self.path_classes not in (1, NUM_PATH_CLASSES):
-            raise SwarmjaxError(f"path_classes must be 1 or {NUM_PATH_CLASSES}, got {self.path_classes}")
-        positive = ("num_envs", "num_steps", "update_epochs", "num_minibatches", "width", "moments", "layers", "heads")
-        for name in positive:
+        for name in ("num_envs", "num_steps", "update_epochs", "num_minibatches"):
             if getattr(self, name) < 1:
                 raise SwarmjaxError(f"TrainConfig.{name} must be at least 1, got {getattr(self, name)}")
         if not 1 <= self.train_scenarios <= MAX_TRAIN_SCENARIOS:
             raise SwarmjaxError(
                 f"TrainConfig.train_scenarios must be 1..{MAX_TRAIN_SCENARIOS}, got {self.train_scenarios}"
             )
-        for name in ("greedy_prior", "pointer_init_scale", "kickstart_coef"):
-            if getattr(self, name) < 0:
-                raise SwarmjaxError(f"TrainConfig.{name} must be non-negative, got {getattr(self, name)}")
+        if self.kickstart_coef < 0:
+            raise SwarmjaxError(f"TrainConfig.kickstart_coef must be non-negative, got {self.kickstart_coef}")
         if not 0 < self.kickstart_fraction <= 1:
             raise SwarmjaxError(f"TrainConfig.kickstart_fraction must be in (0, 1], got {self.kickstart_fraction}")
-        if self.hops < 0:
-            raise SwarmjaxError(f"TrainConfig.hops must be non-negative, got {self.hops}")
         if self.total_steps < self.batch_size:
             raise SwarmjaxError(
                 f"total_steps ({self.total_steps}) is less than one update "
@@ -140,8 +98,6 @@ class TrainConfig:
             raise SwarmjaxError(
                 f"num_envs x num_steps ({self.batch_size}) is not divisible by num_minibatches ({self.num_minibatches})"
             )
-        if self.width % self.heads:
-            raise SwarmjaxError(f"width ({self.width}) must be divisible by heads ({self.heads})")
         rates_ok = self.lr > 0 and self.talent_lr > 0 and self.clip_eps > 0
         if not (rates_ok and 0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
             raise SwarmjaxError("need lr > 0, talent_lr > 0, 0 < gamma <= 1, 0 <= gae_lambda <= 1 and clip_eps > 0")
@@ -164,18 +120,35 @@ class TrainConfig:
         return self.total_steps // self.batch_size
 
     def replace(self, **changes: Any) -> "TrainConfig":
+        """A copy with some fields changed, the network's named flat: ``replace(lr=5e-4, width=64)``."""
+        network = {name: changes.pop(name) for name in NETWORK_FIELDS & set(changes)}
+        if network:
+            changes["network"] = dataclasses.replace(changes.get("network", self.network), **network)
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """Every setting under its flat name (the network's fields beside PPO's), as ``--set`` spells it."""
+        d = dataclasses.asdict(self)
+        network = d.pop("network")
+        return {**d, **network}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(d) - known
+        unknown = set(d) - set(setting_types())
         if unknown:
             raise SwarmjaxError(f"unknown training settings: {', '.join(sorted(unknown))}")
-        return cls(**d)
+        network = {name: d[name] for name in NETWORK_FIELDS & set(d)}
+        return cls(network=NetworkConfig(**network), **{k: v for k, v in d.items() if k not in network})
+
+
+#: The network's fields, which a :class:`TrainConfig` reads and writes under their own names.
+NETWORK_FIELDS = frozenset(f.name for f in dataclasses.fields(NetworkConfig))
+
+
+def setting_types() -> dict[str, type]:
+    """Each flat training setting's name and type (:meth:`TrainConfig.to_dict`'s keys)."""
+    fields = [*dataclasses.fields(TrainConfig), *dataclasses.fields(NetworkConfig)]
+    return {f.name: type(f.default) for f in fields if f.name != "network"}
 
 
 #: The paper's setting (§5.B): 3M decisions at lr 1e-3, h = 128, 8 heads; the batch is ours
@@ -197,10 +170,7 @@ QUICK = TrainConfig(
     num_steps=32,
     update_epochs=4,
     num_minibatches=8,
-    width=32,
-    moments=2,
-    hops=1,
-    heads=4,
+    network=NetworkConfig(width=32, moments=2, hops=1, heads=4),
     train_scenarios=1000,
 )
 
@@ -226,7 +196,7 @@ def parse_overrides(
     has one spelling per command.
     """
     reserved = reserved or {}
-    types = {f.name: type(f.default) for f in dataclasses.fields(TrainConfig)}
+    types = setting_types()
     parsed = []
     for text in assignments:
         name, sep, value = text.partition("=")

@@ -194,23 +194,7 @@ class Trainer:
 
 def make_network(config: TrainConfig) -> ActorCritic:
     """The :class:`ActorCritic` a config describes."""
-    return ActorCritic(
-        width=config.width,
-        moments=config.moments,
-        hops=config.hops,
-        layers=config.layers,
-        normalized_laplacian=config.normalized_laplacian,
-        heads=config.heads,
-        clip=config.logit_clip,
-        pointer_init_scale=config.pointer_init_scale,
-        talent_init_log_std=config.talent_init_log_std,
-        encoder=config.encoder,
-        path_classes=config.path_classes,
-        derived_features=config.derived_features,
-        bomb_routes=config.bomb_routes,
-        greedy_prior=config.greedy_prior,
-        shared_encoders=config.shared_encoders,
-    )
+    return ActorCritic(config.network)
 
 
 def kickstart_weight(config: TrainConfig, update: jnp.ndarray) -> jnp.ndarray:
