@@ -1,6 +1,6 @@
 """NSGA-II and the hypervolume: quality against pymoo at a small budget, constraints, invalid values,
-one compilation for repeated calls, and the sort-free ranking, survival, tournament and random-number
-primitives against simple references (brute force, lexsort, jax's own Threefry)."""
+one compilation for repeated calls, and the sort-free ranking, survival and tournament primitives
+against simple references (brute force, lexsort)."""
 
 import jax
 import jax.numpy as jnp
@@ -238,18 +238,6 @@ def test_tournament_permutations_and_winners():
     a, b = perm
     np.testing.assert_array_equal(winners, np.where(order[a] < order[b], a, b))
     np.testing.assert_array_equal(sorted_winners, np.minimum(a, b))
-
-
-def test_threefry_is_jax_bit_for_bit():
-    from jax.extend.random import threefry_2x32
-
-    from swarmjax._threefry import threefry2x32
-
-    key = jax.random.key_data(jax.random.PRNGKey(2024))
-    for stream in (0, 17, 2**32 - 1):
-        counters = jnp.concatenate([jnp.full(500, stream, jnp.uint32), jnp.arange(500, dtype=jnp.uint32)])
-        ours = jnp.concatenate(jax.jit(threefry2x32)(key[0], key[1], counters[:500], counters[500:]))
-        np.testing.assert_array_equal(np.asarray(ours), np.asarray(threefry_2x32(key, counters)))
 
 
 def test_static_exponents_match_numpy():

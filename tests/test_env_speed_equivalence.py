@@ -1,11 +1,10 @@
-"""The fast paths of the simulator change nothing: the batched tick loop, the unrolled Threefry.
+"""The fast paths of the simulator change nothing: the batched tick loop (the unrolled Threefry is
+``tests/test_rng.py``'s).
 
 * ``run_until_decision`` under ``vmap`` packs the environments that still need ticks into a
   narrower batch (``dynamics._run_batched``), picked by index; every environment must come out
   the same whatever the other environments of the batch and its place in it (the batch is
   replayed in another order; ``test_env_api`` compares a small batch with single environments).
-* ``adversaries.split_key`` / ``uniform`` must return the bits of ``jax.random.split`` /
-  ``jax.random.uniform``.
 * Outcomes of random and greedy policies on the train and test banks were recorded with the
   simulator as it was before these speed-ups (commit 7c7e7d3, JAX 0.10.2). With that JAX
   version they must be reproduced exactly; with another one (whose random streams or float
@@ -22,7 +21,7 @@ import numpy as np
 import pytest
 
 from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy, random_policy
-from swarmjax.env import adversaries, dynamics
+from swarmjax.env import dynamics
 from swarmjax.maps import default_map
 from swarmjax.scenario.banks import scenario_bank
 from swarmjax.scenario.types import SPEC_FIELDS
@@ -145,24 +144,3 @@ def test_outcomes_match_the_recorded_simulator(batched):
         else:  # other random streams: the same simulator up to noise
             assert abs(succ - ref[0]) <= 0.2 * PER_GROUP, (group, got[group], ref)
             assert abs(dec - ref[1]) <= 0.2 * ref[1], (group, got[group], ref)
-
-
-@pytest.mark.parametrize("partitionable", [True, False])
-def test_threefry_helpers_match_jax_random(partitionable):
-    def both(keys):
-        ours = [jax.vmap(lambda k: adversaries.uniform(k, n))(keys) for n in (8, 7)]
-        ref = [jax.vmap(lambda k: jax.random.uniform(k, (n,)))(keys) for n in (8, 7)]
-        return (jax.vmap(adversaries.split_key)(keys), ours), (jax.vmap(jax.random.split)(keys), ref)
-
-    old = jax.config.jax_threefry_partitionable
-    jax.config.update("jax_threefry_partitionable", partitionable)
-    try:
-        typed = jax.random.split(jax.random.key(42), 256)
-        results = jax.jit(lambda a, b: (both(a), both(b)))(typed, jax.random.key_data(typed))
-    finally:
-        jax.config.update("jax_threefry_partitionable", old)
-    for ((k0, k1), u), (kk, v) in results:  # typed keys, then raw uint32 keys
-        np.testing.assert_array_equal(_leaves(k0)[0], _leaves(kk)[0][:, 0])
-        np.testing.assert_array_equal(_leaves(k1)[0], _leaves(kk)[0][:, 1])
-        for a, b in zip(u, v):  # bit for bit
-            np.testing.assert_array_equal(np.asarray(a).view(np.uint32), np.asarray(b).view(np.uint32))

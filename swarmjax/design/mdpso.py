@@ -30,8 +30,8 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from swarmjax import rng
 from swarmjax.design import quadcopter
-from swarmjax.design._rng import uniforms
 from swarmjax.design.nsga2 import default_params as _validated_bounds
 from swarmjax.design.pareto import default_pareto, talent_bounds
 from swarmjax.errors import SwarmjaxError
@@ -157,7 +157,7 @@ def init(key: jax.Array, params: Params) -> State:
 def ask(key: jax.Array, state: State, params: Params) -> tuple[jnp.ndarray, State]:
     """Positions ``f32[N, D]`` to evaluate next, and the state with the new velocities."""
     n, d = state.x.shape
-    r1, r2, r3, u_round = uniforms(key, (n, d), (n, d), (n, d), (n, d))
+    r1, r2, r3, u_round = rng.uniforms(key, (n, d), (n, d), (n, d), (n, d))
     closeness = jnp.exp(-diversity(state, params) / params.diversity_scale)
     to_global = state.global_x - state.x
     velocity = (

@@ -30,7 +30,6 @@ best first, so the tournament's winner is the lower index. See ``docs/design.md`
 
 from __future__ import annotations
 
-import math
 from typing import Callable, NamedTuple, Optional
 
 import jax
@@ -38,9 +37,8 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from swarmjax import rng
 from swarmjax._compile import cpu_tuned_jit
-from swarmjax._threefry import threefry2x32, unit_float
-from swarmjax.design._rng import uniforms
 from swarmjax.errors import SwarmjaxError
 
 Objective = Callable[[jnp.ndarray], jnp.ndarray]
@@ -482,7 +480,7 @@ def _offspring(draws, x: jnp.ndarray, order: Optional[jnp.ndarray], params: Para
 
 def ask(key: jax.Array, state: State, params: Params) -> jnp.ndarray:
     """``N`` offspring ``f32[N, D]`` by tournament selection, SBX and polynomial mutation."""
-    draws = uniforms(key, *_draw_shapes(*state.x.shape))
+    draws = rng.uniforms(key, *_draw_shapes(*state.x.shape))
     return _offspring(draws, state.x, _order(state.rank, state.crowding), params)
 
 
@@ -533,23 +531,6 @@ def _evaluate(fn, constraints, x):
     return f, g
 
 
-def _stream_uniforms(key: jnp.ndarray, stream: jnp.ndarray, shapes) -> list[jnp.ndarray]:
-    """Independent ``U[0, 1)`` arrays of ``shapes`` for one stream (run and generation) of ``key: u32[2]``.
-
-    Threefry is a counter-based generator: hashing the counter pairs ``(stream, 0 .. S - 1)`` gives
-    every run and generation its own numbers from one hash in the whole program (the same bits as
-    ``jax.extend.random.threefry_2x32(key, [stream] * S + [0 .. S - 1])``). Deriving keys with
-    ``split`` or ``fold_in`` would add a hash per call site, and each costs compilation time.
-    """
-    sizes = [math.prod(s) for s in shapes]
-    half = -(-sum(sizes) // 2)  # each counter pair hashes to two words
-    counters = (jnp.full(half, stream, jnp.uint32), jnp.arange(half, dtype=jnp.uint32))
-    bits = jnp.concatenate(threefry2x32(key[0], key[1], *counters))
-    flat = unit_float(bits)
-    starts = np.cumsum([0] + sizes)
-    return [flat[a : a + size].reshape(shape) for a, size, shape in zip(starts, sizes, shapes)]
-
-
 def _run(key, params, *, fn, constraints, pop_size, n_gen, n_runs, history):
     n_obj = jax.eval_shape(fn, params.lower).shape[0]
     d = params.lower.shape[0]
@@ -579,14 +560,14 @@ def _run(key, params, *, fn, constraints, pop_size, n_gen, n_runs, history):
             merged = jnp.concatenate([table, block], axis=1)
             keep, _, _ = _survivors(merged[rr], merged[rv], is_first)
             table = merged[:, keep]
-            x = _offspring(_stream_uniforms(key, next_stream, shapes), table[rx].T, None, params)
+            x = _offspring(rng.stream_uniforms(key, next_stream, shapes), table[rx].T, None, params)
             return (table, x), (table[rf].T, table[rv] <= 0) if history else None
 
         empty = jnp.concatenate(
             [jnp.broadcast_to(params.lower[:, None], (d, pop_size)), jnp.zeros((2 * n_obj, pop_size)),
              jnp.full((1, pop_size), jnp.inf)]
         )
-        x0 = params.lower + _stream_uniforms(key, run_streams[0], shapes)[-1] * (params.upper - params.lower)
+        x0 = params.lower + rng.stream_uniforms(key, run_streams[0], shapes)[-1] * (params.upper - params.lower)
         next_streams = jnp.roll(run_streams, -1)  # the last step's (unused) offspring reuse stream 0
         (last, _), trace = jax.lax.scan(generation, (empty, x0), (next_streams, first_generation))
         return last[rx].T, last[rf].T, last[rv] <= 0, trace

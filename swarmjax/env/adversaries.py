@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from swarmjax._threefry import threefry2x32, unit_float
+from swarmjax import rng
 from swarmjax.config import EnvConfig
 from swarmjax.env.types import Adversaries, Platoons
 from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NONE, ADV_SMOKE, Scenario
@@ -48,56 +48,6 @@ def segment_point_distance(a: jnp.ndarray, b: jnp.ndarray, p: jnp.ndarray) -> jn
     abx, aby = bx - ax, by - ay
     t = jnp.clip(((px - ax) * abx + (py - ay) * aby) / jnp.maximum(abx * abx + aby * aby, 1e-9), 0.0, 1.0)
     return _hypot(px - (ax + t * abx), py - (ay + t * aby))
-
-
-# ---------------------------------------------------------------- randomness
-# A tick splits the episode key and, when a hit is possible, draws one uniform per platoon, with
-# the unrolled Threefry of :mod:`swarmjax._threefry` (a fifth of a tick through ``jax.random``),
-# in both ``jax_threefry_partitionable`` layouts, so the bits equal ``jax.random``'s (the tests
-# check this). Any other key implementation goes through ``jax.random`` itself.
-
-
-def _threefry_key(key) -> tuple[bool, bool]:
-    """``(is a typed key, uses the threefry2x32 implementation)``."""
-    typed = jnp.issubdtype(key.dtype, jax.dtypes.prng_key)
-    impl = str(jax.random.key_impl(key)) if typed else str(jax.config.jax_default_prng_impl)
-    return typed, impl == "threefry2x32"
-
-
-def split_key(key: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """``tuple(jax.random.split(key))`` for one key, bit for bit."""
-    typed, threefry = _threefry_key(key)
-    if not threefry:
-        new = jax.random.split(key)
-        return new[0], new[1]
-    data = jax.random.key_data(key) if typed else key
-    k1, k2 = data[..., 0], data[..., 1]
-    if jax.config.jax_threefry_partitionable:
-        first, second = threefry2x32(k1, k2, 0, 0), threefry2x32(k1, k2, 0, 1)
-    else:  # counts 0..3 hashed as the pairs (0, 2), (1, 3); the keys are (h0[0], h1[0]), (h0[1], h1[1])
-        a, b = threefry2x32(k1, k2, 0, 2), threefry2x32(k1, k2, 1, 3)
-        first, second = (a[0], b[0]), (a[1], b[1])
-    out = [jnp.stack(k, axis=-1) for k in (first, second)]
-    if typed:
-        out = [jax.random.wrap_key_data(k, impl=jax.random.key_impl(key)) for k in out]
-    return out[0], out[1]
-
-
-def uniform(key: jax.Array, n: int) -> jnp.ndarray:
-    """``jax.random.uniform(key, (n,))`` for one key, bit for bit."""
-    typed, threefry = _threefry_key(key)
-    if not threefry:
-        return jax.random.uniform(key, (n,))
-    data = jax.random.key_data(key) if typed else key
-    k1, k2 = data[..., 0], data[..., 1]
-    count = jnp.arange(n, dtype=jnp.uint32)
-    if jax.config.jax_threefry_partitionable:
-        bits = jnp.bitwise_xor(*threefry2x32(k1, k2, jnp.zeros_like(count), count))
-    else:
-        half = (n + 1) // 2
-        padded = jnp.concatenate([count, jnp.zeros(2 * half - n, jnp.uint32)])
-        bits = jnp.concatenate(threefry2x32(k1, k2, padded[:half], padded[half:]))[:n]
-    return unit_float(bits)
 
 
 def initial_adversaries(scenario: Scenario) -> Adversaries:
@@ -189,7 +139,7 @@ def draw_hits(config: EnvConfig, key: jax.Array, seen_by: jnp.ndarray, dt: jnp.n
     draw, so a caller may skip this draw for a batch in which ``any(seen_by > 0) & (dt > 0)`` is false.
     """
     p_hit = 1.0 - (1.0 - config.hit_prob) ** (dt * seen_by)
-    return uniform(key, p_hit.shape[0]) < p_hit
+    return rng.uniform(key, p_hit.shape[0]) < p_hit
 
 
 def may_hit(seen_by: jnp.ndarray, dt: jnp.ndarray) -> jnp.ndarray:

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
+from swarmjax import rng
 from swarmjax.env import adversaries, search
 from swarmjax.config import EnvConfig
 from swarmjax.env.types import DEAD, IDLE, MOVING, SEARCHING, TALENT_CRUISE, Adversaries, Platoons, State
@@ -234,7 +235,7 @@ def _run_single(config: EnvConfig, city: CityMap, state: State) -> tuple[State, 
 
     def body(carry):
         st, _, _, n = carry
-        key, sub = adversaries.split_key(st.key)
+        key, sub = rng.split_key(st.key)
         st = _tick(config, city, st.replace(key=key), sub, routes)
         done, ready = _status(config, st, routes)
         return st, done, ready, n + 1
@@ -344,7 +345,7 @@ def _run_batched(config: EnvConfig, city: CityMap, state: State, batch: int):
         return ~done & ~ready & (n < config.max_ticks)
 
     def tick_lanes(st, reach, lane, live):
-        key, sub = jax.vmap(adversaries.split_key)(st.key)
+        key, sub = jax.vmap(rng.split_key)(st.key)
         st = st.replace(key=key)
         pend = jax.vmap(lambda s, lane_table: _advance(config, city, s, (*tables, lane_table)))(st, lane)
         seen_by, dt = pend.exposure.seen_by, pend.dt
