@@ -1,6 +1,9 @@
-"""The environment API: jit vs eager, vmap vs a Python loop, determinism, no retracing, specs.
+"""The environment API: jit vs eager, vmap vs a Python loop (over the environments of one city),
+determinism, no retracing, specs.
 
 (The auto-reset wrapper is checked inside the invariant scan of ``test_env_invariants``.)"""
+
+import functools
 
 import chex
 import jax
@@ -8,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy
+from swarmjax.env import EnvConfig, SwarmEnv, dynamics, greedy_policy
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import sample_bank
 from swarmjax.scenario.generator import BankGenerator, ScenarioRanges
@@ -62,6 +65,16 @@ def test_vmap_matches_python_loop(setup):
     for i in range(3):
         single, _ = _play(reset, step, keys[i], jax.tree.map(lambda x: x[i], params), 5)
         _assert_trees_close(single, jax.tree.map(lambda x: x[i], batch_state))
+
+
+def test_a_batch_of_environments_shares_one_city(setup):
+    env = setup[0]
+    state = jax.eval_shape(env.reset, jax.random.key(0), env.default_params())[0]
+    cities = jax.tree.map(lambda x: jnp.stack([x, x]), env.city)
+    states = jax.tree.map(lambda x: jax.ShapeDtypeStruct((2, *x.shape), x.dtype), state)
+    run = functools.partial(dynamics.run_until_decision, env.config)
+    with pytest.raises(ValueError, match="one city"):
+        jax.eval_shape(jax.vmap(run), cities, states)
 
 
 def test_same_key_same_episode(setup):

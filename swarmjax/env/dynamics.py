@@ -418,16 +418,10 @@ def _runner(config: EnvConfig):
     @run.def_vmap
     def run_batch(batch, in_batched, city, state):
         city_batched, state_batched = in_batched
-        if any(jax.tree.leaves(city_batched)):  # one city per environment: the plain vmapped loop
-            axes = lambda tree: jax.tree.map(lambda b: 0 if b else None, tree)  # noqa: E731
-            out = jax.vmap(functools.partial(_run_single, config), in_axes=(axes(city_batched), axes(state_batched)))(
-                city, state
-            )
-        else:
-            state = jax.tree.map(
-                lambda x, b: x if b else jnp.broadcast_to(x, (batch, *x.shape)), state, state_batched
-            )
-            out = _run_batched(config, city, state, batch)
+        if any(jax.tree.leaves(city_batched)):
+            raise ValueError("run_until_decision batches the environments of one city: vmap it with the city unbatched")
+        state = jax.tree.map(lambda x, b: x if b else jnp.broadcast_to(x, (batch, *x.shape)), state, state_batched)
+        out = _run_batched(config, city, state, batch)
         return out, jax.tree.map(lambda _: True, out)
 
     return run
