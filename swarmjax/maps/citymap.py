@@ -33,19 +33,20 @@ ATTRIBUTION_OSM = "© OpenStreetMap contributors, ODbL 1.0 (https://www.openstre
 
 @struct.dataclass
 class CityMap:
-    """A street graph with buildings, padded to fixed sizes.
+    """A street graph with buildings, padded to fixed sizes: ``N`` node slots and ``M`` building
+    slots (a scenario's ``B`` suspect slots each name one of the ``M``).
 
     Attributes:
         node_xy: ``f32[N, 2]`` node positions in metres.
         node_mask: ``bool[N]`` which node slots are real.
         edge_len: ``f32[N, N]`` street length in metres from node i to node j; ``inf`` where there
             is no street, ``0`` on the diagonal of real nodes. Directed (one-way streets).
-        bld_xy: ``f32[B, 2]`` building footprint centroids.
-        bld_area: ``f32[B]`` footprint area in m^2.
-        bld_perimeter: ``f32[B]`` footprint perimeter in m.
-        bld_floors: ``f32[B]`` number of floors (>= 1).
-        bld_entrance: ``i32[B]`` index of the street node nearest to the building.
-        bld_mask: ``bool[B]`` which building slots are real.
+        bld_xy: ``f32[M, 2]`` building footprint centroids.
+        bld_area: ``f32[M]`` footprint area in m^2.
+        bld_perimeter: ``f32[M]`` footprint perimeter in m.
+        bld_floors: ``f32[M]`` number of floors (>= 1).
+        bld_entrance: ``i32[M]`` index of the street node nearest to the building.
+        bld_mask: ``bool[M]`` which building slots are real.
         depot: ``i32[]`` node where the platoons start.
         extent: ``f32[2]`` width and height of the map in metres (for normalising coordinates).
     """
