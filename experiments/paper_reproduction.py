@@ -8,8 +8,8 @@ per decision, and the whole study's time. Everything lands in ``OUT`` (``report.
 ``report.json``'s ``against_paper``, the figures); re-running with the same ``OUT`` reuses the
 finished stages, so a killed run resumes. Every other ``swarmjax codesign`` option passes through.
 
-    python experiments/paper_reproduction.py --seeds 1 --out runs/paper1   # 2.6 h on a 2-core CPU
-    python experiments/paper_reproduction.py --out runs/paper3             # 3 seeds: about 7.8 h there
+    python experiments/paper_reproduction.py --seeds 1 --out runs/paper1   # hours on a 2-core CPU
+    python experiments/paper_reproduction.py --out runs/paper3             # 3 seeds (docs/results.md: times)
 """
 
 from __future__ import annotations
@@ -18,9 +18,10 @@ import sys
 
 from swarmjax.cli import main
 
-# On a 2-core CPU the paper's network trained faster on one host device than on two (677 against
-# 564 decisions/s, README); on an accelerator, 1 is the one GPU. A --devices given here wins (it
-# comes later); --preset comes last, so this script always runs the paper's.
+# On a 2-core CPU the paper's network trains faster on one host device than on two
+# (``swarmjax bench train --preset paper --devices N`` compares them); on an accelerator, 1 is the
+# one GPU. A --devices given here wins (it comes later); --preset comes last, so this script always
+# runs the paper's.
 DEFAULTS = ("--devices", "1")
 
 if __name__ == "__main__":

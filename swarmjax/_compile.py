@@ -1,25 +1,21 @@
 """XLA options for swarmjax's big programs on a CPU, where compiling them is a large share of a run.
 
-XLA's CPU backend optimises the code it generates at LLVM level 3 by default. Measured on a 2-core
-AMD EPYC with jax 0.10, quick preset, 3 seeds on 2 host devices, levels alternated in fresh processes:
+XLA's CPU backend optimises the code it generates at LLVM level 3 by default; these options trade
+that for compile time where a program's compilation costs more than its run:
 
 - :data:`FAST_COMPILE` (level 2), for programs that run many times (the update chunk, the
-  evaluation): the chunk compiles in about the same time (33.7 against 30.9 s once, 35.6-35.9 s
-  both twice) and an update runs no slower (3.74-3.76 s against 3.78-3.84 s at level 3). Level 1
-  compiled the chunk no faster (29.3 s both) and ran updates slower (3.76 against 3.55 s); level 0
-  made the evaluation slower (21.3 against 19.3 s).
-- :data:`RUN_ONCE` (level 0), for programs that run once (the training init): it compiled in
-  23.5-24.7 s at level 3 against 17.7-19.1 s at level 2; a later A/B (30-scenario bank) gave
-  13.1-13.5 s at level 2 against 8.3-9.7 s at level 0, and 0.07 s instead of 0.03 s to run.
+  evaluation): the chunk compiles in about the same time as at level 3 and an update runs no
+  slower; level 1 ran updates slower and level 0 made the evaluation slower.
+- :data:`RUN_ONCE` (level 0), for programs that run once (the training init): it compiles in
+  about half the time of level 3 and runs in a fraction of a second either way.
 - :data:`YNNPACK_FUSIONS` in :data:`FAST_COMPILE`: XLA hands the dots, elementwise ops and
-  reductions that YNNPACK supports to that library. An update ran 4-14 % faster (1.89 against
-  2.09 s, 1.93 against 2.25 s and 1.68 against 1.75 s: medians of 5-6 chunks of the two programs
-  alternated in one process, three processes) and compiled no slower; its losses equal the
-  default program's to float rounding.
+  reductions that YNNPACK supports to that library; an update runs faster, compiles no slower,
+  and its losses equal the default program's to float rounding.
 
-The options apply to the programs built with :func:`cpu_tuned_jit`, never to the rest of a process.
-Other backends compile without them. An XLA that no longer knows an option compiles without it from
-then on.
+``swarmjax bench train`` re-measures an update and its compilation; ``docs/history.md`` keeps the
+measurements behind each choice. The options apply to the programs built with
+:func:`cpu_tuned_jit`, never to the rest of a process. Other backends compile without them. An XLA
+that does not know an option compiles without it from then on.
 """
 
 from __future__ import annotations

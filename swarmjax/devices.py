@@ -2,8 +2,8 @@
 a run of several processes (hosts).
 
 On a CPU, XLA runs one program on one thread pool; splitting the environment batch over one
-host device per core (``jax_num_cpu_devices``) runs the shards side by side, which measured
-1.4x faster training on a 2-core CPU (``README``, Benchmarks). This only works before anything
+host device per core (``jax_num_cpu_devices``) runs the shards side by side, which trains faster
+than one device (``swarmjax bench train --devices N`` measures it). This only works before anything
 has started a JAX backend, so commands call these first.
 
 Several processes (``swarmjax train --coordinator ...``) join through ``jax.distributed``: every

@@ -266,7 +266,7 @@ def test_hypervolume_is_exact_against_pymoo(m):
 def test_dtlz2_objectives_stay_non_negative_at_the_bound():
     from swarmjax.design.problems import dtlz2
 
-    # In float32 cos(pi/2) < 0; an x0 = 1 design used to get negative objectives, which nothing dominates.
+    # In float32 cos(pi/2) < 0; an x0 = 1 design would get negative objectives, which nothing dominates.
     f = np.asarray(dtlz2(jnp.concatenate([jnp.ones(2), jnp.full(10, 0.9)])))
     assert (f >= 0).all()
     np.testing.assert_allclose(np.linalg.norm(f), 1.0 + 10 * 0.4**2, rtol=1e-5)

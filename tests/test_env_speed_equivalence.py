@@ -5,8 +5,8 @@
   narrower batch (``dynamics._run_batched``), picked by index; every environment must come out
   the same whatever the other environments of the batch and its place in it (the batch is
   replayed in another order; ``test_env_api`` compares a small batch with single environments).
-* Outcomes of random and greedy policies on the train and test banks were recorded with the
-  simulator as it was before these speed-ups (commit 7c7e7d3, JAX 0.10.2). With that JAX
+* Outcomes of random and greedy policies on the train and test banks are recorded from the plain
+  simulator without these fast paths (commit 7c7e7d3, JAX 0.10.2). With that JAX
   version they must be reproduced exactly; with another one (whose random streams or float
   rounding may differ) only up to noise. A bank that has been rebuilt since (its fingerprint
   differs) is not compared.

@@ -293,7 +293,7 @@ def test_two_processes_train_the_run_one_process_with_two_devices_trains(tmp_pat
 
 def test_two_device_training_with_the_real_simulator(tmp_path):
     # The simulator's batched tick loop mixes per-device keys with constants made inside the mapped
-    # function; shard_map's replication check rejected that once, which the toy env cannot show.
+    # function; shard_map's replication check can reject that, which the toy env cannot show.
     out = run_on_two_devices(
         f"""
         import json

@@ -8,10 +8,9 @@ further calls (compiled). pymoo runs its runs one after another, as a user would
 protocol on the quadcopter model (6 x 120 x 40) is timed too.
 
 Every time is taken twice, as wall time and as this process's CPU time. On a machine shared with
-other jobs the wall times swing with the load (pymoo's 6 DTLZ2 runs took 4.6 to 18 s in one evening), so
-the ratio of two wall times taken a few seconds apart is noisy; CPU time counts the work done, and
-its ratios are steadier (they charge swarmjax for both of its threads, so they understate it when
-the cores are free).
+other jobs the wall times swing with the load, so the ratio of two wall times taken a few seconds
+apart is noisy; CPU time counts the work done, and its ratios are steadier (they charge swarmjax for
+both of its threads, so they understate it when the cores are free).
 """
 
 from __future__ import annotations

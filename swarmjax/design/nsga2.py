@@ -216,7 +216,7 @@ def non_dominated_rank(dom: jnp.ndarray, n_needed: Optional[int] = None) -> jnp.
 
 
 # Reductions over an axis of K = 2N designs. XLA's CPU backend rewrites a long reduction into a
-# tree of windowed reductions, which compile slowly (0.1 to 0.3 s each here); a float32 sum and an
+# tree of windowed reductions, which compile slowly; a float32 sum and an
 # int8 maximum go to its library kernels instead, which compile at once and run as fast.
 def _count(mask: jnp.ndarray) -> jnp.ndarray:
     """``i32[...]``: how many entries of ``mask: bool[..., K, L]`` along the second-last axis are set
@@ -576,12 +576,12 @@ def _run(key, params, *, fn, constraints, pop_size, n_gen, n_runs, history):
 
 
 _STATIC = ("fn", "constraints", "pop_size", "n_gen", "n_runs", "history")
-# Compile time dominates a typical call (the paper protocol's 40 generations run in 0.06 s after a
-# compilation of about 1 s), so the CPU program is compiled for that (jax 0.10, process CPU time):
-# XLA's classic CPU fusion emitters compile it about 40 % faster than the newer MLIR ones and run it
-# about 2x faster (their exp and log are scalar calls, about 4x slower, but only polynomial mutation's
-# root uses them), and LLVM optimisation level 2 instead of 3 saves another 10 to 30 % of compile time
-# for 2 to 30 % more run time. The options apply to this one program, nothing else in the process.
+# Compile time dominates a typical call (the paper protocol's 40 generations run in a small fraction
+# of their compilation), so the CPU program is compiled for that: XLA's classic CPU fusion emitters
+# compile it faster than the newer MLIR ones and run it faster (their exp and log are scalar calls,
+# but only polynomial mutation's root uses them), and LLVM optimisation level 2 instead of 3 saves
+# compile time for a little run time. ``swarmjax bench nsga2`` times both (first call and warm).
+# The options apply to this one program, nothing else in the process.
 _CPU_OPTIONS = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 2}
 _run_jit = cpu_tuned_jit(_run, _CPU_OPTIONS, static_argnames=_STATIC)
 

@@ -10,7 +10,7 @@ tick) stay accurate. See ``docs/simulator.md`` for the profile behind this choic
 Everything is vectorised over platoon slots (``P``), suspects (``B``) and adversaries (``A``);
 nothing loops over entities in Python. Under ``vmap``, :func:`run_until_decision` batches its tick
 loop by hand (a ``custom_vmap`` rule): the environments that still need ticks are packed into a
-narrower batch, so a batch no longer runs as many ticks as its slowest environment needs, and each
+narrower batch, so a batch does not run as many ticks as its slowest environment needs, and each
 environment gets exactly the ticks, keys and floats it would get alone (``docs/simulator.md``).
 """
 
@@ -324,7 +324,7 @@ def _run_batched(config: EnvConfig, city: CityMap, state: State, batch: int):
     Each iteration ticks the first ``loop_width(batch)`` environments that still need ticks, picked
     by index and gathered into a narrower batch, and scatters them back; an environment that
     reached its decision drops out and the next waiting one takes its place. Every environment
-    thus sees exactly the ticks it would see alone (same order, same keys), but the loop no longer
+    thus sees exactly the ticks it would see alone (same order, same keys), but the loop does not
     ticks the whole batch for as long as its slowest environment needs. The route tables stay in
     place (indexed by lane) and the rest is gathered and scattered as one array per dtype, since
     on the CPU each gather or scatter costs about as much as the small tick work it moves.
@@ -431,7 +431,7 @@ def run_until_decision(config: EnvConfig, city: CityMap, state: State) -> tuple[
     """Tick until an idle platoon has something to do or the mission is over (bounded loop).
 
     Under ``vmap`` the loop is batched by hand (:func:`_run_batched`): environments that still
-    need ticks are packed into a narrower batch, so a batch no longer ticks every environment
+    need ticks are packed into a narrower batch, so a batch does not tick every environment
     for as long as its slowest one needs. Each environment's result is the same as alone.
 
     Returns:

@@ -11,10 +11,9 @@ into building space (``q Wk^T``, ``g Wp^T``) and pools the buildings before proj
 (``(a F) Wv``). The projections are linear and bias-free, so this is the same function. What grows
 with the number of buildings ``B`` is then ``n H`` multiply-adds per building and projection
 instead of ``n h``: at the quick preset's sizes (``B = 10``, ``n = h = 32``, 4 heads) a decoder does
-a third of the multiply-adds it did, the whole network about 30 % fewer. The whole training update
-measured 9 % faster (2.09 against 2.29 s, quick preset, 3 seeds, 2 host
-devices of a 2-core EPYC, alternated in one process). ``tests/test_policy.py`` checks it against the
-model computed the plain way.
+a third of the multiply-adds of the plain order, the whole network about 30 % fewer
+(``swarmjax bench train`` times the update). ``tests/test_policy.py`` checks it against the model
+computed the plain way.
 """
 
 from __future__ import annotations

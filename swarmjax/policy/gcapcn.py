@@ -17,9 +17,8 @@ order. The projection of the concatenation is a sum of blocks, ``sum_pk (L^k F^p
 ``L^k`` commutes out of each: ``sum_k L^k G_k`` with ``G_k = sum_p F^p W_pk``, evaluated as
 ``G_0 + L (G_1 + L (G_2 + ...))``. The multiply-adds of the projection are the same; the Laplacian
 products fall from ``P K`` to ``K`` per layer and the ``P (K + 1) h`` wide concatenation to ``P h``.
-At the quick preset's sizes the network's minibatch gradient took 11.1 ms against 12.7 ms
-(512 observations, one process, alternated). ``tests/test_policy.py`` checks it against the
-capsules computed and concatenated the plain way.
+``swarmjax bench train`` times the update it is part of; ``tests/test_policy.py`` checks it against
+the capsules computed and concatenated the plain way.
 """
 
 from __future__ import annotations

@@ -51,10 +51,9 @@ MAX_TRAIN_SCENARIOS = SPLITS["test"][1] - SPLITS["train"][1]
 
 # Compiled once per process (and per shapes / static config), shared by every bank built.
 # Routing a whole bank as one batch streams every scenario's distance matrices through memory on
-# each of the N relaxations; eight scenarios at a time stay in cache (1,000 scenarios of the embedded
-# map: 10 s -> 5.5 s on a 2-core CPU), with the same routes.
+# each of the N relaxations; eight scenarios at a time stay in cache, with the same routes.
 _attach_all = jax.jit(lambda city, scenarios: jax.lax.map(lambda s: attach_routes(city, s), scenarios, batch_size=8))
-# The sampler runs once per bank, so its compilation is what costs (4.1 s against 6.0 s on a CPU).
+# The sampler runs once per bank, so its compilation is what costs: it is compiled for that.
 _draw_all = cpu_tuned_jit(jax.vmap(sample_scenario, in_axes=(0, None, None, None, None)), static_argnums=(2, 3))
 
 _DTYPES = {

@@ -303,8 +303,8 @@ class BankGenerator:
 
     def __call__(self, key: jax.Array) -> Scenario:
         if not self.shuffle_goals:
-            # The whole key picks the scenario, as before the option existed, so evaluation and
-            # tests that draw from a plain bank see the same missions they always did.
+            # The whole key picks the scenario, so a plain bank's draws do not depend on whether
+            # the goal-shuffling split of the key exists.
             return self.get(jax.random.randint(key, (), 0, self.num_scenarios))
         k_pick, k_goal = jax.random.split(key)
         scenario = self.get(jax.random.randint(k_pick, (), 0, self.num_scenarios))

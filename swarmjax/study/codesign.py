@@ -85,8 +85,8 @@ class StudyConfig:
         return preset(self.preset, **overrides)
 
     def record(self) -> dict[str, Any]:
-        """What ``study.json`` holds; a study without overrides records none, as studies did
-        before the field existed (so their folders stay reusable)."""
+        """What ``study.json`` holds; a study without overrides records none, so a folder written
+        without the field matches and stays reusable."""
         record = dataclasses.asdict(self)
         if not self.overrides:
             del record["overrides"]

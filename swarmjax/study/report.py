@@ -296,7 +296,7 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
         "training_codesign": "train_codesign/curves.png",
         "training_fixed": "train_fixed/curves.png",
     }
-    # An evaluation stage kept from a release before per-scenario rates has none to show.
+    # A kept evaluation stage may lack per-scenario rates (it was written without them).
     by_scenario = all("per_scenario_success" in e for e in ev.values())
     outside = results["evaluate"].get("outside_training_ranges")
     if by_scenario:

@@ -156,14 +156,14 @@ def setting_types() -> dict[str, type]:
 PAPER = TrainConfig()
 
 #: A few minutes on a 2-core CPU: a smaller network and run, sized so that the whole
-#: ``swarmjax codesign --preset quick`` study (two trainings of 3 seeds) takes about 10 minutes
-#: (8.6 min on a 2-core Xeon before the changes below; see the README for this release's time).
-#: Three choices are ours, each measured over 6 seeds at this budget (``docs/training.md``): one
-#: Laplacian power (the policy's graphs have 4-10 nodes; 6 % faster per update, and no worse), a
-#: training bank of 1,000 scenarios of the same distribution instead of the paper's 30 (its
-#: policies memorise less and test 5 points higher), and 8 minibatches of 512 instead of 4 of
-#: 1,024 (twice the Adam steps at the same cost per update; 3 points higher). The bomb-on-route
-#: feature that both presets read (``bomb_routes``) was measured here too: +4.1 points, 12 seeds.
+#: ``swarmjax codesign --preset quick`` study (two trainings of 3 seeds) fits in minutes there
+#: (``docs/results.md`` has its time). Three choices are ours, each measured over 6 seeds at this
+#: budget (``docs/training.md``): one Laplacian power (the policy's graphs have 4-10 nodes; 6 %
+#: faster per update, and no worse), a training bank of 1,000 scenarios of the same distribution
+#: instead of the paper's 30 (its policies memorise less and test 5 points higher), and 8
+#: minibatches of 512 instead of 4 of 1,024 (twice the Adam steps at the same cost per update; 3
+#: points higher). The bomb-on-route feature that both presets read (``bomb_routes``): +4.1
+#: points, 12 seeds.
 QUICK = TrainConfig(
     total_steps=262_144,
     num_envs=128,

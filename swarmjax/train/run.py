@@ -118,9 +118,9 @@ def over_seeds(fn: Callable[[TrainState], Any]) -> Callable[[TrainState], Any]:
 
     Seeds are independent runs. On accelerators they are batched (``vmap``). On a CPU they run one
     after the other in the same program (``lax.map``): batching seeds turns every weight gradient
-    into a small batched matmul plus layout copies, and the plain matmuls of one seed at a time
-    measured 9-14 % faster per update (3.70 s against 4.05 s, quick preset, 3 seeds, 2 host devices
-    of a 2-core CPU; ``docs/training.md``). The results are the same runs either way.
+    into a small batched matmul plus layout copies, and the plain matmuls of one seed at a time run
+    faster per update (``swarmjax bench train``; ``docs/training.md``). The results are the same
+    runs either way.
     """
     if jax.default_backend() == "cpu":
         return lambda states: jax.lax.map(fn, states)
