@@ -1,0 +1,254 @@
+"""Rebuild ``docs/results.md`` and ``docs/benchmarks.md`` from run outputs, so a re-run refreshes them.
+
+Each input is a study folder holding ``report.json`` (``swarmjax codesign`` or ``swarmjax nested``)
+or a file that ``swarmjax bench NAME --json`` printed. Every row of the two tables names the command
+that made it (rebuilt from what the output records) and the machine it ran on::
+
+    swarmjax codesign --preset quick --out runs/quick
+    swarmjax bench train --json > runs/bench_train.json
+    python scripts/update_results.py runs/quick runs/bench_train.json
+
+Given no input of one kind, that file gets its table's header and no rows. Nothing here runs a study
+or a benchmark: the numbers are the outputs'.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+
+RESULTS_HEADER = (
+    "| study | co-design success [95 % CI] | fixed design [95 % CI] | co-design minus fixed | greedy | random "
+    "| learned talents | details | time | machine | command |"
+)
+BENCH_HEADER = "| benchmark | result | machine | command |"
+
+
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{100 * value:.1f} %"
+
+
+def _interval(pair: Any) -> str:
+    if not isinstance(pair, (list, tuple)) or len(pair) != 2 or None in pair:
+        return "n/a"
+    return f"[{100 * pair[0]:.1f}, {100 * pair[1]:.1f}]"
+
+
+def _success(result: dict | None) -> str:
+    """``74.0 % [69.1, 80.8]`` of one evaluation (``success_rate`` and its ``ci95``)."""
+    if not result:
+        return "n/a"
+    return f"{_pct(result.get('success_rate'))} {_interval(result.get('ci95', {}).get('success_rate'))}"
+
+
+def _value(v: Any) -> str:
+    """Any JSON value as a short table cell (numbers to 3 significant digits, dicts as ``k: v``)."""
+    if isinstance(v, bool) or v is None:
+        return str(v).lower()
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k}: {_value(x)}" for k, x in v.items())
+    if isinstance(v, list):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    return str(v).replace("|", "/")
+
+
+def _duration(seconds: float | None) -> str:
+    if seconds is None:
+        return "n/a"
+    if seconds >= 3600:
+        return f"{seconds / 3600:.2f} h"
+    return f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.1f} s"
+
+
+def _flags(config: dict, flags: dict[str, str], defaults: dict[str, Any]) -> list[str]:
+    """``--flag value`` for each config field that a command line sets (skipping its default)."""
+    out = []
+    for field, flag in flags.items():
+        value = config.get(field)
+        if value is not None and value != defaults.get(field):
+            out += [flag, ",".join(map(str, value)) if isinstance(value, list) else str(value)]
+    return out
+
+
+def study_command(report: dict, folder: Path) -> str:
+    """The ``swarmjax codesign`` or ``swarmjax nested`` command line that a report's config records."""
+    config = report.get("config", {})
+    if "nested" in report:
+        fields = ("preset", "map_path", "optimizer", "population", "generations", "steps", "fitness_episodes", "seeds")
+        fields += ("episodes", "throughput", "seed", "devices")
+        flags = {f: "--" + f.replace("_path", "").replace("_", "-") for f in fields}
+        args = ["swarmjax", "nested", *_flags(config, flags, {})]
+        args += ["--compare"] if report.get("comparison") else []
+    else:
+        fields = {f: "--" + f.replace("_path", "") for f in ("preset", "map_path", "seeds", "episodes", "steps")}
+        fields.update(seed="--seed", devices="--devices")
+        args = ["swarmjax", "codesign", *_flags(config, fields, {"seed": 0, "devices": 1})]
+        for name, value in config.get("overrides") or ():
+            args += ["--set", f"{name}={value}"]
+    return shlex.join([*args, "--out", str(folder)])
+
+
+def _comparison(report: dict) -> str:
+    """The paired co-design minus fixed difference where the report has one, else the two rates'."""
+    c = report.get("comparison")
+    if isinstance(c, dict) and "codesign_minus_fixed" in c:
+        seeds = f", {c['seeds']} seeds" if "seeds" in c else ""
+        return f"{100 * c['codesign_minus_fixed']:+.1f} points {_interval(c.get('ci95'))}{seeds}"
+    codesign, fixed = report.get("codesign"), report.get("fixed")
+    if codesign and fixed:
+        return f"{100 * (codesign['success_rate'] - fixed['success_rate']):+.1f} points"
+    return "n/a"
+
+
+def _details(report: dict) -> str:
+    """The optional parts of a report, each named: how the fixed design was chosen, the sensitivity
+    analysis, the decisions per episode."""
+    parts = []
+    fixed = report.get("fixed") or {}
+    if "selection" in fixed:
+        parts.append(f"fixed design: {_value(fixed['selection'])}")
+    for key in ("sensitivity", "decisions_per_episode"):
+        if key in report:
+            parts.append(f"{key.replace('_', ' ')}: {_value(report[key])}")
+    return "; ".join(parts) or "-"
+
+
+def study_row(report: dict, folder: Path) -> str:
+    machine = report.get("device", {}).get("summary", "n/a")
+    time_s = report.get("timings_s", {}).get("total")
+    if "nested" in report:
+        cells = [
+            f"nested `{folder.name}`", _success(report["nested"]), "-", "-", "-", "-",
+            _value(report.get("talents", {})), _details(report), _duration(time_s),
+        ]  # fmt: skip
+    else:
+        baselines = report.get("baselines", {})
+        cells = [
+            f"co-design `{folder.name}`", _success(report.get("codesign")), _success(report.get("fixed")),
+            _comparison(report), _success(baselines.get("greedy")), _success(baselines.get("random")),
+            _value(report.get("talents", {})), _details(report), _duration(time_s),
+        ]  # fmt: skip
+    return "| " + " | ".join([*cells, machine, f"`{study_command(report, folder)}`"]) + " |"
+
+
+def bench_name(result: dict) -> str:
+    """Which ``swarmjax bench`` printed ``result``, from the keys only that benchmark writes."""
+    for name, key in (("train", "swarmjax_steps_per_s"), ("env", "best_batch"), ("nsga2", "problems")):
+        if key in result:
+            return name
+    if "error_swarmjax_median" in result:
+        return "mdpso"
+    raise ValueError("not the output of swarmjax bench --json")
+
+
+def bench_command(result: dict) -> str:
+    """``swarmjax bench NAME --json`` with the options its output records."""
+    name = bench_name(result)
+    if "command" in result:
+        return result["command"]
+    args = ["swarmjax", "bench", name, "--json"]
+    if name == "train":
+        args += ["--preset", str(result["preset"]), "--rounds", str(result["rounds"])]
+        multi = [k for k in result if k.startswith("codesign_") and k.endswith("_devices_steps_per_s")]
+        args += ["--devices", multi[0].split("_")[1]] if multi else []
+    elif name == "nsga2":
+        budget = result.get("budget", {})
+        args += ["--problems", ",".join(row["problem"] for row in result["problems"])]
+        args += [f"--{k}={budget[k]}" for k in ("runs", "pop", "gens", "seed") if k in budget]
+    return shlex.join(args)
+
+
+def bench_summary(result: dict) -> str:
+    name = bench_name(result)
+    if name == "train":
+        text = f"{result['swarmjax_steps_per_s']:,.0f} training decisions/s"
+        for key, label in (("speedup", "SB3 with the same encoders"), ("speedup_vs_mlp", "SB3's MLP")):
+            if result.get(key) is not None:
+                low, high = result.get(f"{key}_range") or (None, None)
+                spread = f" (rounds {low:.1f}-{high:.1f}x)" if low is not None else ""
+                text += f"; {result[key]:.1f}x {label}{spread}"
+        return text
+    if name == "env":
+        best = max(result["rows"], key=lambda row: row["steps_per_s"])
+        return (
+            f"{best['steps_per_s']:,.0f} decisions/s at batch {result['best_batch']} on `{result.get('map')}`, "
+            f"{result['speedup']:.0f}x the sequential Gymnasium loop"
+        )
+    if name == "nsga2":
+        rows = [
+            f"{r['problem']}: {r['speedup']:.1f}x pymoo ({r['speedup_compiled']:.0f}x compiled), "
+            f"hypervolume ratio {r['hv_ratio']:.3f}"
+            for r in result["problems"]
+        ]
+        return "; ".join(rows)
+    return (
+        f"median error {result['error_swarmjax_median']:.3g} (evosax {result['error_evosax_median']:.3g}), "
+        f"better on {_pct(result['swarmjax_better_share'])} of targets, recovered {_pct(result['recovered_share'])}"
+    )
+
+
+def bench_row(result: dict) -> str:
+    machine = result.get("device", {}).get("summary", "n/a")
+    return f"| {bench_name(result)} | {bench_summary(result)} | {machine} | `{bench_command(result)}` |"
+
+
+def page(title: str, intro: str, header: str, rows: list[str], rebuilt_by: str) -> str:
+    rule = "|" + "---|" * header.count(" | ") + "---|"
+    empty = [] if rows else ["", "No output given: the table fills when this script is run on some."]
+    return "\n".join([f"# {title}", "", intro, "", f"Rebuilt by `{rebuilt_by}`.", "", header, rule, *rows, *empty, ""])
+
+
+def read_inputs(paths: list[Path]) -> tuple[list[tuple[dict, Path]], list[dict]]:
+    """``(studies, benchmarks)``: each study folder's ``report.json`` and each bench output."""
+    studies, benches = [], []
+    for path in paths:
+        if path.is_dir():
+            studies.append((json.loads((path / "report.json").read_text()), path))
+        else:
+            result = json.loads(path.read_text())
+            bench_name(result)  # not a bench output: refused here, by name
+            benches.append(result)
+    return studies, benches
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("inputs", nargs="*", type=Path, help="study folders (report.json) and bench --json files")
+    parser.add_argument("--docs", type=Path, default=DOCS, help="folder of results.md and benchmarks.md")
+    args = parser.parse_args(argv)
+    try:
+        studies, benches = read_inputs(args.inputs)
+    except (OSError, ValueError, KeyError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    rebuilt_by = shlex.join(["python", "scripts/update_results.py", *map(str, args.inputs)])
+    results = page(
+        "Results",
+        "One row per study: test-bank success rates with their 95 % intervals over training seeds.",
+        RESULTS_HEADER,
+        [study_row(report, folder) for report, folder in studies],
+        rebuilt_by,
+    )
+    benchmarks = page(
+        "Benchmarks",
+        "One row per `swarmjax bench` run, each against its baseline in the same process.",
+        BENCH_HEADER,
+        [bench_row(result) for result in benches],
+        rebuilt_by,
+    )
+    args.docs.mkdir(parents=True, exist_ok=True)
+    (args.docs / "results.md").write_text(results)
+    (args.docs / "benchmarks.md").write_text(benchmarks)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,108 @@
+"""``scripts/update_results.py``: the results and benchmark tables rebuilt from a small fake run folder
+and bench outputs, the optional report parts shown where present, and a foreign file refused."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "update_results.py"
+spec = importlib.util.spec_from_file_location("update_results", SCRIPT)
+update_results = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(update_results)
+
+DEVICE = {"summary": "cpu: 2 x cpu on Fake CPU"}
+
+
+def evaluation(rate, low, high):
+    return {"success_rate": rate, "ci95": {"success_rate": [low, high]}, "reward_mean": 1.0}
+
+
+def study(tmp_path, name="quick", **extra):
+    folder = tmp_path / name
+    folder.mkdir()
+    report = {
+        "codesign": evaluation(0.74, 0.691, 0.808),
+        "fixed": evaluation(0.60, 0.55, 0.65),
+        "baselines": {"greedy": evaluation(0.5, 0.45, 0.55), "random": evaluation(0.1, 0.05, 0.15)},
+        "talents": {"search_speed": 0.25, "cruise_speed_mps": 21.0, "range_m": 9000.0},
+        "timings_s": {"total": 600.0},
+        "config": {"preset": "quick", "map_path": None, "seeds": 3, "episodes": 250, "steps": None, "seed": 0,
+                   "devices": 1, "overrides": [["lr", 0.0005]]},
+        "device": DEVICE,
+        **extra,
+    }  # fmt: skip
+    (folder / "report.json").write_text(json.dumps(report))
+    return folder
+
+
+TRAIN_BENCH = {
+    "preset": "quick", "rounds": 5, "swarmjax_steps_per_s": 41234.5, "codesign_steps_per_s": 40000.0,
+    "codesign_2_devices_steps_per_s": 41234.5, "speedup": 34.7, "speedup_range": [30.1, 38.0],
+    "speedup_vs_mlp": None, "device": DEVICE,
+}  # fmt: skip
+
+
+def rebuild(tmp_path, *inputs):
+    docs = tmp_path / "docs"
+    assert update_results.main([*map(str, inputs), "--docs", str(docs)]) == 0
+    return (docs / "results.md").read_text(), (docs / "benchmarks.md").read_text()
+
+
+def table_rows(text):
+    return [line for line in text.splitlines() if line.startswith("| ") and "---" not in line][1:]
+
+
+def test_a_run_folder_and_a_bench_output_become_one_row_each(tmp_path):
+    bench = tmp_path / "bench_train.json"
+    bench.write_text(json.dumps(TRAIN_BENCH))
+    results, benchmarks = rebuild(tmp_path, study(tmp_path), bench)
+    [row] = table_rows(results)
+    assert "74.0 % [69.1, 80.8]" in row and "60.0 % [55.0, 65.0]" in row and "+14.0 points" in row
+    assert DEVICE["summary"] in row and "10.0 min" in row
+    folder = tmp_path / "quick"
+    command = f"swarmjax codesign --preset quick --seeds 3 --episodes 250 --set lr=0.0005 --out {folder}"
+    assert f"`{command}`" in row
+    [row] = table_rows(benchmarks)
+    assert "41,234 training decisions/s; 34.7x SB3 with the same encoders (rounds 30.1-38.0x)" in row
+    assert "SB3's MLP" not in row  # a contender that did not run is left out
+    assert "`swarmjax bench train --json --preset quick --rounds 5 --devices 2`" in row
+    assert f"Rebuilt by `python scripts/update_results.py {folder} {bench}`" in results
+
+
+def test_the_optional_report_parts_are_shown_when_present(tmp_path):
+    comparison = {"codesign_minus_fixed": 0.052, "ci95": [0.011, 0.093], "seeds": 15}
+    folder = study(tmp_path, comparison=comparison, sensitivity={"range_m": 0.4}, decisions_per_episode=9.2)
+    report = json.loads((folder / "report.json").read_text())
+    report["fixed"]["selection"] = "best of the front"
+    (folder / "report.json").write_text(json.dumps(report))
+    [row] = table_rows(rebuild(tmp_path, folder)[0])
+    assert "+5.2 points [1.1, 9.3], 15 seeds" in row
+    assert "fixed design: best of the front; sensitivity: range_m: 0.4; decisions per episode: 9.2" in row
+
+
+def test_no_input_leaves_the_tables_empty_and_a_foreign_file_is_refused(tmp_path, capsys):
+    results, benchmarks = rebuild(tmp_path)
+    assert table_rows(results) == table_rows(benchmarks) == []
+    assert results.startswith("# Results") and update_results.RESULTS_HEADER in results
+    foreign = tmp_path / "other.json"
+    foreign.write_text(json.dumps({"something": 1}))
+    assert update_results.main([str(foreign), "--docs", str(tmp_path / "d")]) == 2
+    assert capsys.readouterr().err.strip() == "error: not the output of swarmjax bench --json"
+    assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize(
+    "result, summary",
+    [
+        ({"best_batch": 1024, "speedup": 210.0, "map": "helsinki", "rows": [{"steps_per_s": 5e4}]},
+         "50,000 decisions/s at batch 1024 on `helsinki`, 210x the sequential Gymnasium loop"),
+        ({"problems": [{"problem": "zdt1", "speedup": 3.2, "speedup_compiled": 40.0, "hv_ratio": 1.001}]},
+         "zdt1: 3.2x pymoo (40x compiled), hypervolume ratio 1.001"),
+        ({"error_swarmjax_median": 0.01, "error_evosax_median": 0.02, "swarmjax_better_share": 0.8,
+          "recovered_share": 1.0}, "median error 0.01 (evosax 0.02), better on 80.0 % of targets, recovered 100.0 %"),
+    ],
+)  # fmt: skip
+def test_every_benchmark_has_its_summary(result, summary):
+    assert update_results.bench_summary(result) == summary
