@@ -271,7 +271,8 @@ def outside_ranges(bank: ScenarioBank, config: EnvConfig, ranges: ScenarioRanges
     """Per scenario of ``bank``, the counts that ``ranges`` never draws (empty where it could).
 
     The test bank's hard themes push some counts past the training distribution's: a policy
-    meets those scenarios out of distribution (``docs/training.md``).
+    meets those scenarios out of distribution (``docs/history.md``: where the learned and the greedy
+    commander differ).
     """
     arrays = _spec_arrays(bank.scenarios)
     within = lambda n, bounds: bounds[0] <= n <= bounds[1]  # noqa: E731
