@@ -24,30 +24,18 @@ from flax import struct
 from swarmjax import rng
 from swarmjax.config import EnvConfig
 from swarmjax.env.types import Adversaries, Platoons
+from swarmjax.scenario.routes import segment_point_distance
 from swarmjax.scenario.types import ADV_BOMB, ADV_DYNAMIC, ADV_NONE, ADV_SMOKE, Scenario
 
 
-# Distances are written out per coordinate: XLA's CPU backend turns a norm over a trailing axis of
-# size 2 into a reduction kernel that cost ~40 % of a tick; these are the same floating-point
-# operations in the same order (``sqrt(dx * dx + dy * dy)``), as plain element-wise code.
-
-
-def _hypot(dx: jnp.ndarray, dy: jnp.ndarray) -> jnp.ndarray:
-    return jnp.sqrt(dx * dx + dy * dy)
+# Distances are written out per coordinate, as :func:`~swarmjax.scenario.routes.segment_point_distance`
+# is: XLA's CPU backend turns a norm over a trailing axis of size 2 into a reduction kernel.
 
 
 def distance(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     """``|a - b|`` over the trailing coordinate axis of size 2 (``jnp.linalg.norm(a - b, axis=-1)``)."""
-    return _hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1])
-
-
-def segment_point_distance(a: jnp.ndarray, b: jnp.ndarray, p: jnp.ndarray) -> jnp.ndarray:
-    """Distance from ``p`` to the segment ``a``-``b`` (broadcasting; as
-    :func:`swarmjax.scenario.routes.segment_point_distance`, per coordinate)."""
-    (ax, ay), (bx, by), (px, py) = (a[..., 0], a[..., 1]), (b[..., 0], b[..., 1]), (p[..., 0], p[..., 1])
-    abx, aby = bx - ax, by - ay
-    t = jnp.clip(((px - ax) * abx + (py - ay) * aby) / jnp.maximum(abx * abx + aby * aby, 1e-9), 0.0, 1.0)
-    return _hypot(px - (ax + t * abx), py - (ay + t * aby))
+    dx, dy = a[..., 0] - b[..., 0], a[..., 1] - b[..., 1]
+    return jnp.sqrt(dx * dx + dy * dy)
 
 
 def initial_adversaries(scenario: Scenario) -> Adversaries:

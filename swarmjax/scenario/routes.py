@@ -57,11 +57,18 @@ def floyd_warshall(weights: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
 
 
 def segment_point_distance(a: jnp.ndarray, b: jnp.ndarray, p: jnp.ndarray) -> jnp.ndarray:
-    """Distance from point ``p`` to the segment ``a``-``b`` (broadcasting over leading axes)."""
-    ab = b - a
-    t = jnp.clip(jnp.sum((p - a) * ab, -1) / jnp.maximum(jnp.sum(ab * ab, -1), 1e-9), 0.0, 1.0)
-    closest = a + t[..., None] * ab
-    return jnp.linalg.norm(p - closest, axis=-1)
+    """Distance from point ``p`` to the segment ``a``-``b`` (coordinates on a trailing axis of size 2,
+    broadcasting over the leading axes).
+
+    Written out per coordinate: XLA's CPU backend turns a norm or a sum over a trailing axis of size 2
+    into a reduction kernel, which in the simulator's tick cost ~40 % of the tick
+    (``swarmjax bench env`` times the tick).
+    """
+    (ax, ay), (bx, by), (px, py) = (a[..., 0], a[..., 1]), (b[..., 0], b[..., 1]), (p[..., 0], p[..., 1])
+    abx, aby = bx - ax, by - ay
+    t = jnp.clip(((px - ax) * abx + (py - ay) * aby) / jnp.maximum(abx * abx + aby * aby, 1e-9), 0.0, 1.0)
+    dx, dy = px - (ax + t * abx), py - (ay + t * aby)
+    return jnp.sqrt(dx * dx + dy * dy)
 
 
 def path_class_weights(
