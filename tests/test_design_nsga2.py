@@ -1,6 +1,6 @@
 """NSGA-II and the hypervolume: quality against pymoo at a small budget, constraints, invalid values,
-one compilation for repeated calls, and the sort-free ranking, survival, tournament and random-number
-primitives against simple references (brute force, lexsort, jax's own Threefry)."""
+one compilation for repeated calls, and the sort-free ranking, survival and tournament primitives
+against simple references (brute force, lexsort)."""
 
 import jax
 import jax.numpy as jnp
@@ -240,18 +240,6 @@ def test_tournament_permutations_and_winners():
     np.testing.assert_array_equal(sorted_winners, np.minimum(a, b))
 
 
-def test_threefry_is_jax_bit_for_bit():
-    from jax.extend.random import threefry_2x32
-
-    from swarmjax._threefry import threefry2x32
-
-    key = jax.random.key_data(jax.random.PRNGKey(2024))
-    for stream in (0, 17, 2**32 - 1):
-        counters = jnp.concatenate([jnp.full(500, stream, jnp.uint32), jnp.arange(500, dtype=jnp.uint32)])
-        ours = jnp.concatenate(jax.jit(threefry2x32)(key[0], key[1], counters[:500], counters[500:]))
-        np.testing.assert_array_equal(np.asarray(ours), np.asarray(threefry_2x32(key, counters)))
-
-
 def test_static_exponents_match_numpy():
     x = np.array([0.0, 1e-20, 0.3, 1.0, 1.7, 1e5], np.float32)
     for exponent in (21.0, -16.0, 1 / 16, 1 / 21, 0.37):  # integer, 1 / 2**k, general
@@ -278,7 +266,7 @@ def test_hypervolume_is_exact_against_pymoo(m):
 def test_dtlz2_objectives_stay_non_negative_at_the_bound():
     from swarmjax.design.problems import dtlz2
 
-    # In float32 cos(pi/2) < 0; an x0 = 1 design used to get negative objectives, which nothing dominates.
+    # In float32 cos(pi/2) < 0; an x0 = 1 design would get negative objectives, which nothing dominates.
     f = np.asarray(dtlz2(jnp.concatenate([jnp.ones(2), jnp.full(10, 0.9)])))
     assert (f >= 0).all()
     np.testing.assert_allclose(np.linalg.norm(f), 1.0 + 10 * 0.4**2, rtol=1e-5)

@@ -30,7 +30,6 @@ best first, so the tournament's winner is the lower index. See ``docs/design.md`
 
 from __future__ import annotations
 
-import math
 from typing import Callable, NamedTuple, Optional
 
 import jax
@@ -38,9 +37,8 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from swarmjax import rng
 from swarmjax._compile import cpu_tuned_jit
-from swarmjax._threefry import threefry2x32, unit_float
-from swarmjax.design._rng import uniforms
 from swarmjax.errors import SwarmjaxError
 
 Objective = Callable[[jnp.ndarray], jnp.ndarray]
@@ -218,7 +216,7 @@ def non_dominated_rank(dom: jnp.ndarray, n_needed: Optional[int] = None) -> jnp.
 
 
 # Reductions over an axis of K = 2N designs. XLA's CPU backend rewrites a long reduction into a
-# tree of windowed reductions, which compile slowly (0.1 to 0.3 s each here); a float32 sum and an
+# tree of windowed reductions, which compile slowly; a float32 sum and an
 # int8 maximum go to its library kernels instead, which compile at once and run as fast.
 def _count(mask: jnp.ndarray) -> jnp.ndarray:
     """``i32[...]``: how many entries of ``mask: bool[..., K, L]`` along the second-last axis are set
@@ -482,7 +480,7 @@ def _offspring(draws, x: jnp.ndarray, order: Optional[jnp.ndarray], params: Para
 
 def ask(key: jax.Array, state: State, params: Params) -> jnp.ndarray:
     """``N`` offspring ``f32[N, D]`` by tournament selection, SBX and polynomial mutation."""
-    draws = uniforms(key, *_draw_shapes(*state.x.shape))
+    draws = rng.uniforms(key, *_draw_shapes(*state.x.shape))
     return _offspring(draws, state.x, _order(state.rank, state.crowding), params)
 
 
@@ -533,23 +531,6 @@ def _evaluate(fn, constraints, x):
     return f, g
 
 
-def _stream_uniforms(key: jnp.ndarray, stream: jnp.ndarray, shapes) -> list[jnp.ndarray]:
-    """Independent ``U[0, 1)`` arrays of ``shapes`` for one stream (run and generation) of ``key: u32[2]``.
-
-    Threefry is a counter-based generator: hashing the counter pairs ``(stream, 0 .. S - 1)`` gives
-    every run and generation its own numbers from one hash in the whole program (the same bits as
-    ``jax.extend.random.threefry_2x32(key, [stream] * S + [0 .. S - 1])``). Deriving keys with
-    ``split`` or ``fold_in`` would add a hash per call site, and each costs compilation time.
-    """
-    sizes = [math.prod(s) for s in shapes]
-    half = -(-sum(sizes) // 2)  # each counter pair hashes to two words
-    counters = (jnp.full(half, stream, jnp.uint32), jnp.arange(half, dtype=jnp.uint32))
-    bits = jnp.concatenate(threefry2x32(key[0], key[1], *counters))
-    flat = unit_float(bits)
-    starts = np.cumsum([0] + sizes)
-    return [flat[a : a + size].reshape(shape) for a, size, shape in zip(starts, sizes, shapes)]
-
-
 def _run(key, params, *, fn, constraints, pop_size, n_gen, n_runs, history):
     n_obj = jax.eval_shape(fn, params.lower).shape[0]
     d = params.lower.shape[0]
@@ -579,14 +560,14 @@ def _run(key, params, *, fn, constraints, pop_size, n_gen, n_runs, history):
             merged = jnp.concatenate([table, block], axis=1)
             keep, _, _ = _survivors(merged[rr], merged[rv], is_first)
             table = merged[:, keep]
-            x = _offspring(_stream_uniforms(key, next_stream, shapes), table[rx].T, None, params)
+            x = _offspring(rng.stream_uniforms(key, next_stream, shapes), table[rx].T, None, params)
             return (table, x), (table[rf].T, table[rv] <= 0) if history else None
 
         empty = jnp.concatenate(
             [jnp.broadcast_to(params.lower[:, None], (d, pop_size)), jnp.zeros((2 * n_obj, pop_size)),
              jnp.full((1, pop_size), jnp.inf)]
         )
-        x0 = params.lower + _stream_uniforms(key, run_streams[0], shapes)[-1] * (params.upper - params.lower)
+        x0 = params.lower + rng.stream_uniforms(key, run_streams[0], shapes)[-1] * (params.upper - params.lower)
         next_streams = jnp.roll(run_streams, -1)  # the last step's (unused) offspring reuse stream 0
         (last, _), trace = jax.lax.scan(generation, (empty, x0), (next_streams, first_generation))
         return last[rx].T, last[rf].T, last[rv] <= 0, trace
@@ -595,12 +576,12 @@ def _run(key, params, *, fn, constraints, pop_size, n_gen, n_runs, history):
 
 
 _STATIC = ("fn", "constraints", "pop_size", "n_gen", "n_runs", "history")
-# Compile time dominates a typical call (the paper protocol's 40 generations run in 0.06 s after a
-# compilation of about 1 s), so the CPU program is compiled for that (jax 0.10, process CPU time):
-# XLA's classic CPU fusion emitters compile it about 40 % faster than the newer MLIR ones and run it
-# about 2x faster (their exp and log are scalar calls, about 4x slower, but only polynomial mutation's
-# root uses them), and LLVM optimisation level 2 instead of 3 saves another 10 to 30 % of compile time
-# for 2 to 30 % more run time. The options apply to this one program, nothing else in the process.
+# Compile time dominates a typical call (the paper protocol's 40 generations run in a small fraction
+# of their compilation), so the CPU program is compiled for that: XLA's classic CPU fusion emitters
+# compile it faster than the newer MLIR ones and run it faster (their exp and log are scalar calls,
+# but only polynomial mutation's root uses them), and LLVM optimisation level 2 instead of 3 saves
+# compile time for a little run time. ``swarmjax bench nsga2`` times both (first call and warm).
+# The options apply to this one program, nothing else in the process.
 _CPU_OPTIONS = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 2}
 _run_jit = cpu_tuned_jit(_run, _CPU_OPTIONS, static_argnames=_STATIC)
 

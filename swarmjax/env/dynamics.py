@@ -10,7 +10,7 @@ tick) stay accurate. See ``docs/simulator.md`` for the profile behind this choic
 Everything is vectorised over platoon slots (``P``), suspects (``B``) and adversaries (``A``);
 nothing loops over entities in Python. Under ``vmap``, :func:`run_until_decision` batches its tick
 loop by hand (a ``custom_vmap`` rule): the environments that still need ticks are packed into a
-narrower batch, so a batch no longer runs as many ticks as its slowest environment needs, and each
+narrower batch, so a batch does not run as many ticks as its slowest environment needs, and each
 environment gets exactly the ticks, keys and floats it would get alone (``docs/simulator.md``).
 """
 
@@ -22,8 +22,9 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
+from swarmjax import rng
 from swarmjax.env import adversaries, search
-from swarmjax.env.config import EnvConfig
+from swarmjax.config import EnvConfig
 from swarmjax.env.types import DEAD, IDLE, MOVING, SEARCHING, TALENT_CRUISE, Adversaries, Platoons, State
 from swarmjax.maps.citymap import CityMap
 from swarmjax.scenario.types import Scenario
@@ -234,7 +235,7 @@ def _run_single(config: EnvConfig, city: CityMap, state: State) -> tuple[State, 
 
     def body(carry):
         st, _, _, n = carry
-        key, sub = adversaries.split_key(st.key)
+        key, sub = rng.split_key(st.key)
         st = _tick(config, city, st.replace(key=key), sub, routes)
         done, ready = _status(config, st, routes)
         return st, done, ready, n + 1
@@ -323,7 +324,7 @@ def _run_batched(config: EnvConfig, city: CityMap, state: State, batch: int):
     Each iteration ticks the first ``loop_width(batch)`` environments that still need ticks, picked
     by index and gathered into a narrower batch, and scatters them back; an environment that
     reached its decision drops out and the next waiting one takes its place. Every environment
-    thus sees exactly the ticks it would see alone (same order, same keys), but the loop no longer
+    thus sees exactly the ticks it would see alone (same order, same keys), but the loop does not
     ticks the whole batch for as long as its slowest environment needs. The route tables stay in
     place (indexed by lane) and the rest is gathered and scattered as one array per dtype, since
     on the CPU each gather or scatter costs about as much as the small tick work it moves.
@@ -344,7 +345,7 @@ def _run_batched(config: EnvConfig, city: CityMap, state: State, batch: int):
         return ~done & ~ready & (n < config.max_ticks)
 
     def tick_lanes(st, reach, lane, live):
-        key, sub = jax.vmap(adversaries.split_key)(st.key)
+        key, sub = jax.vmap(rng.split_key)(st.key)
         st = st.replace(key=key)
         pend = jax.vmap(lambda s, lane_table: _advance(config, city, s, (*tables, lane_table)))(st, lane)
         seen_by, dt = pend.exposure.seen_by, pend.dt
@@ -417,16 +418,10 @@ def _runner(config: EnvConfig):
     @run.def_vmap
     def run_batch(batch, in_batched, city, state):
         city_batched, state_batched = in_batched
-        if any(jax.tree.leaves(city_batched)):  # one city per environment: the plain vmapped loop
-            axes = lambda tree: jax.tree.map(lambda b: 0 if b else None, tree)  # noqa: E731
-            out = jax.vmap(functools.partial(_run_single, config), in_axes=(axes(city_batched), axes(state_batched)))(
-                city, state
-            )
-        else:
-            state = jax.tree.map(
-                lambda x, b: x if b else jnp.broadcast_to(x, (batch, *x.shape)), state, state_batched
-            )
-            out = _run_batched(config, city, state, batch)
+        if any(jax.tree.leaves(city_batched)):
+            raise ValueError("run_until_decision batches the environments of one city: vmap it with the city unbatched")
+        state = jax.tree.map(lambda x, b: x if b else jnp.broadcast_to(x, (batch, *x.shape)), state, state_batched)
+        out = _run_batched(config, city, state, batch)
         return out, jax.tree.map(lambda _: True, out)
 
     return run
@@ -436,7 +431,7 @@ def run_until_decision(config: EnvConfig, city: CityMap, state: State) -> tuple[
     """Tick until an idle platoon has something to do or the mission is over (bounded loop).
 
     Under ``vmap`` the loop is batched by hand (:func:`_run_batched`): environments that still
-    need ticks are packed into a narrower batch, so a batch no longer ticks every environment
+    need ticks are packed into a narrower batch, so a batch does not tick every environment
     for as long as its slowest one needs. Each environment's result is the same as alone.
 
     Returns:
