@@ -201,7 +201,7 @@ def map_sensitivity(map_spec, cfg: SensitivityConfig, model_path=None) -> dict[s
     """:func:`talent_sensitivity` on a map's training scenarios (``map_spec`` as ``--map`` names
     it) with a saved Pareto model (default: the shipped one)."""
     from swarmjax.design.pareto import DEFAULT_PATH, load_pareto
-    from swarmjax.env.config import EnvConfig
+    from swarmjax.config import EnvConfig
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
 
