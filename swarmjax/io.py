@@ -1,4 +1,5 @@
-"""Atomic file output: a reader never sees a half-written file, and a failure leaves the old one."""
+"""File output: atomic writes (a reader never sees a half-written file, and a failure leaves the old
+one), output paths checked before anything is written, and I/O errors as one-line user errors."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ import os
 import tempfile
 from pathlib import Path
 from typing import Any, Iterator
+
+from swarmjax.errors import SwarmjaxError
 
 
 @contextlib.contextmanager
@@ -37,10 +40,90 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
 def write_json(path: str | os.PathLike, obj: Any) -> None:
     """Write ``obj`` as indented JSON, atomically."""
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=False) + "\n")
+        tmp.write_text(dumps(obj, indent=2) + "\n")
+
+
+def dumps(obj: Any, **kwargs: Any) -> str:
+    """``json.dumps`` that refuses NaN and infinities (they are not JSON): no output holds them."""
+    return json.dumps(obj, allow_nan=False, **kwargs)
 
 
 def write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` atomically."""
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+
+
+def _nearest_existing(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _check_parent(path: Path, what: str) -> None:
+    """The nearest existing folder above ``path`` is a folder this process may write into."""
+    above = _nearest_existing(path.absolute().parent)
+    if not above.is_dir():
+        raise SwarmjaxError(f"cannot write {what} {str(path)!r}: {str(above)!r} is a file, not a folder")
+    if not os.access(above, os.W_OK | os.X_OK):
+        raise SwarmjaxError(f"cannot write {what} {str(path)!r}: no permission to write into {str(above)!r}")
+
+
+def check_output_dir(path: str | os.PathLike, files: tuple[str, ...] = (), dirs: tuple[str, ...] = ()) -> Path:
+    """Refuse an output folder that could not be written, before anything is written into it.
+
+    Args:
+        path: the folder (it may not exist yet).
+        files: names inside it that will be written as files (none may be a folder).
+        dirs: names inside it that will be folders (none may be a file).
+
+    Raises:
+        SwarmjaxError: the folder is a file, cannot be created or written into, or holds a folder
+            where a file goes (or the reverse); the message names the path and the reason.
+    """
+    root = Path(path)
+    if root.exists() and not root.is_dir():
+        raise SwarmjaxError(f"--out {str(root)!r} is a file, not a folder")
+    if root.is_dir():
+        if not os.access(root, os.W_OK | os.X_OK):
+            raise SwarmjaxError(f"cannot write into {str(root)!r}: permission denied")
+    else:
+        _check_parent(root, "the folder")
+    for name in files:
+        if (root / name).is_dir():
+            raise SwarmjaxError(f"{str(root / name)!r} is a folder where swarmjax writes a file; move it away")
+    for name in dirs:
+        if (root / name).exists() and not (root / name).is_dir():
+            raise SwarmjaxError(f"{str(root / name)!r} is a file where swarmjax keeps a folder; move it away")
+    return root
+
+
+def check_output_file(path: str | os.PathLike) -> Path:
+    """Refuse an output file path that could not be written (a folder, or under a file or a
+    folder this process may not write into), before the work that produces it."""
+    target = Path(path)
+    if target.is_dir():
+        raise SwarmjaxError(f"cannot write {str(target)!r}: it is a folder")
+    _check_parent(target, "the file")
+    return target
+
+
+def make_dir(path: str | os.PathLike) -> Path:
+    """``mkdir -p``, with a failure as a :class:`SwarmjaxError` that names the path and the reason."""
+    root = Path(path)
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise SwarmjaxError(f"cannot create the folder {str(root)!r}: {err.strerror or err}") from None
+    return root
+
+
+@contextlib.contextmanager
+def io_errors() -> Iterator[None]:
+    """Turn an ``OSError`` of the block (a full disk, a permission, a path that is a folder) into
+    a :class:`SwarmjaxError` naming the path and the reason: bad luck with the file system is not a bug."""
+    try:
+        yield
+    except OSError as err:
+        where = err.filename if err.filename is not None else "a file"
+        raise SwarmjaxError(f"cannot use {str(where)!r}: {err.strerror or err}") from None

@@ -32,6 +32,7 @@ def _run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from swarmjax.devices import parse_devices
+    from swarmjax.io import io_errors
     from swarmjax.study.codesign import STUDY_SETS, StudyConfig, run_codesign
     from swarmjax.study.report import comparison_text
     from swarmjax.train.config import parse_overrides
@@ -41,7 +42,8 @@ def _run(args: argparse.Namespace) -> int:
         steps=args.steps, seed=args.seed, overrides=parse_overrides(args.overrides, STUDY_SETS),
     )
     cfg = dataclasses.replace(cfg, devices=parse_devices(args.devices, cfg.train_config("codesign").num_envs))
-    report = run_codesign(args.out, cfg)
+    with io_errors():
+        report = run_codesign(args.out, cfg)
     print(report["effect"])
     print(comparison_text(report["against_paper"]))
     print(f"report: {args.out}/report.md")

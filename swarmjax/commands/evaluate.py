@@ -6,12 +6,14 @@ intervals over the seeds. ``--talents S,C,R`` flies a baseline commander with th
 of the environment's default: a policy-free check of how much the body matters on a bank (if the
 greedy commander's success does not move with the talents, no co-design can gain there).
 ``--replay`` draws one episode of the first bank scenario to a PNG.
+
+A RUN is tested on the map it was trained on; ``--map`` naming another one needs ``--transfer``,
+and the JSON then says ``"transfer": true``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from swarmjax.errors import SwarmjaxError
@@ -21,7 +23,11 @@ def register(sub) -> None:
     p = sub.add_parser("evaluate", help="evaluate a policy on the train or test scenarios")
     p.add_argument("run", nargs="?", metavar="RUN", help="a training run directory (swarmjax train --out RUN)")
     p.add_argument("--policy", choices=("random", "greedy"), help="a baseline policy instead of a RUN")
-    p.add_argument("--map", metavar="MAP", help="compiled MAP.npz or an embedded map: helsinki (default), kotka")
+    p.add_argument(
+        "--map", metavar="MAP",
+        help="compiled MAP.npz or an embedded map: helsinki, kotka (default: a RUN's own map, else helsinki)",
+    )
+    p.add_argument("--transfer", action="store_true", help="test a RUN on another --map than it was trained on")
     p.add_argument("--scenarios", choices=("test", "train"), default="test")
     p.add_argument(
         "--talents", metavar="S,C,R", help="with --policy: the design it flies (search speed, cruise m/s, range m)"
@@ -41,16 +47,32 @@ def run(args: argparse.Namespace) -> int:
         raise SwarmjaxError("--episodes and --seeds must be at least 1")
     if args.talents is not None and args.run is not None:
         raise SwarmjaxError("--talents is for --policy; a RUN flies the talents it learned")
+    if args.transfer and args.run is None:
+        raise SwarmjaxError("--transfer is for a RUN (tested on another map than its own)")
+    from swarmjax.io import io_errors
 
+    with io_errors():
+        return _evaluate(args)
+
+
+def _evaluate(args: argparse.Namespace) -> int:
     import jax
 
     from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy, random_policy
     from swarmjax.env.types import TALENT_NAMES
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.io import check_output_file, dumps
     from swarmjax.study.evaluate import evaluate
 
-    city, _ = open_map(args.map)
+    if args.replay:
+        check_output_file(args.replay)  # before the evaluation, whose results a bad path would lose
+    map_spec, transfer = args.map, False
+    if args.run is not None:
+        from swarmjax.train.run import evaluation_map
+
+        map_spec, transfer = evaluation_map(args.run, args.map, args.transfer)
+    city, _ = open_map(map_spec)
     config = EnvConfig()
     bank = scenario_bank(city, config, args.scenarios)
     env = SwarmEnv(city, config, bank.generator())
@@ -80,14 +102,16 @@ def run(args: argparse.Namespace) -> int:
             replay=None if replay is None else (0, replay),
         )
         result["talents"] = dict(zip(TALENT_NAMES, map(float, params.talents)))
-    result |= {"policy": name, "scenarios": args.scenarios, "bank": bank.source}
+    result |= {"policy": name, "scenarios": args.scenarios, "bank": bank.source, "map": map_spec or "helsinki"}
+    if args.run is not None:
+        result["transfer"] = transfer
     if args.replay:
         from swarmjax.env.render import replay_png
 
         replay_png(args.replay, city, result.pop("replay"), title=f"{name} on {args.scenarios} scenario 0")
         result["replay"] = args.replay
     if args.json:
-        sys.stdout.write(json.dumps(result, indent=2) + "\n")
+        sys.stdout.write(dumps(result, indent=2) + "\n")
     else:
         ci = result["ci95"]
         fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731

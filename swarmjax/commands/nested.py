@@ -60,7 +60,10 @@ def _run(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     cfg = cfg.replace(devices=parse_devices(args.devices, cfg.population))
-    report = run_nested(args.out, cfg, compare=args.compare, progress=not args.no_progress)
+    from swarmjax.io import io_errors
+
+    with io_errors():
+        report = run_nested(args.out, cfg, compare=args.compare, progress=not args.no_progress)
     print(report["effect"])
     cost = report["cost_model"]
     if cost.get("hours_this_machine") is not None:

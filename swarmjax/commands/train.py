@@ -12,7 +12,6 @@ with the same ``--coordinator`` (process 0's address) and ``--out`` (a directory
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from swarmjax.train.config import MODES, PRESETS
@@ -65,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
 
     from swarmjax.devices import join_processes, parse_devices
     from swarmjax.errors import SwarmjaxError
+    from swarmjax.io import dumps, io_errors
     from swarmjax.train.config import parse_overrides, preset
     from swarmjax.train.run import train_run
 
@@ -79,18 +79,19 @@ def run(args: argparse.Namespace) -> int:
     config = preset(args.preset, **overrides)
     processes = join_processes(args.coordinator, args.num_processes, args.process_id)
     devices = parse_devices(args.devices, config.num_envs, processes)
-    talents = train_run(
-        args.out,
-        config,
-        map_path=args.map,
-        pareto_model=args.pareto,
-        seeds=args.seeds,
-        devices=devices,
-        seed=args.seed,
-        resume=args.resume,
-        checkpoint_every_s=args.checkpoint_every,
-        progress=not args.no_progress,
-    )
+    with io_errors():
+        talents = train_run(
+            args.out,
+            config,
+            map_path=args.map,
+            pareto_model=args.pareto,
+            seeds=args.seeds,
+            devices=devices,
+            seed=args.seed,
+            resume=args.resume,
+            checkpoint_every_s=args.checkpoint_every,
+            progress=not args.no_progress,
+        )
     if jax.process_index() == 0:
-        sys.stdout.write(json.dumps(talents) + "\n")
+        sys.stdout.write(dumps(talents) + "\n")
     return 0

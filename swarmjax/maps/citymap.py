@@ -127,8 +127,12 @@ def save_map(path: str | os.PathLike, city: CityMap, info: MapInfo) -> None:
 def load_map(path: str | os.PathLike) -> tuple[CityMap, MapInfo]:
     """Read a compiled map; needs no osmnx. Raises :class:`SwarmjaxError` on a bad file."""
     p = Path(path)
+    if p.is_dir():
+        raise SwarmjaxError(f"map {str(p)!r} is a folder, not a map file (.npz)")
     if not p.is_file():
         raise SwarmjaxError(f"map file {str(p)!r} does not exist; compile one with `swarmjax map import`")
+    if not zipfile.is_zipfile(p):
+        raise SwarmjaxError(f"{str(p)!r} is not a swarmjax map bundle (.npz): not a zip archive")
     try:
         with np.load(p, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
@@ -137,17 +141,57 @@ def load_map(path: str | os.PathLike) -> tuple[CityMap, MapInfo]:
     missing = [k for k in ("meta", *_ARRAY_FIELDS) if k not in data]
     if missing:
         raise SwarmjaxError(f"{str(p)!r} is not a swarmjax map bundle: missing {', '.join(missing)}")
-    meta = json.loads(str(data.pop("meta")))
-    version = meta.pop("format_version", None)
+    meta = _read_meta(p, data.pop("meta"))
+    city = from_numpy(data)
+    validate_map(city)
+    return city, MapInfo(**meta)
+
+
+#: JSON types of the metadata fields (``MapInfo``'s, and the format version).
+_META_TYPES = {
+    "name": (str, "a string"),
+    "source": (str, "a string"),
+    "crs": (str, "a string"),
+    "attribution": (str, "a string"),
+    "building_names": (list, "a list of strings"),
+    "origin": (list, "a list of two numbers"),
+    "format_version": (int, "an integer"),
+}
+
+
+def _read_meta(p: Path, raw: np.ndarray) -> dict:
+    """A bundle's metadata as ``MapInfo`` keywords; a :class:`SwarmjaxError` says what is wrong with it."""
+    bad = lambda why: SwarmjaxError(f"{str(p)!r} has bad map metadata: {why}; re-import the map")  # noqa: E731
+    try:
+        meta = json.loads(str(raw))
+    except json.JSONDecodeError as err:
+        raise bad(f"not JSON ({err})") from None
+    if not isinstance(meta, dict):
+        raise bad(f"a JSON {type(meta).__name__}, not an object")
+    version = meta.get("format_version")
     if version != FORMAT_VERSION:
         raise SwarmjaxError(
             f"{str(p)!r} has map format version {version}, this swarmjax reads {FORMAT_VERSION}; re-import it"
         )
-    meta["building_names"] = tuple(meta.get("building_names", ()))
-    meta["origin"] = tuple(meta.get("origin", (0.0, 0.0)))
-    city = from_numpy(data)
-    validate_map(city)
-    return city, MapInfo(**meta)
+    fields = dataclasses.fields(MapInfo)
+    unknown = sorted(set(meta) - {f.name for f in fields} - {"format_version"})
+    if unknown:
+        raise bad(f"unknown field(s) {', '.join(unknown)}")
+    missing = [f.name for f in fields if f.default is dataclasses.MISSING and f.name not in meta]
+    if missing:
+        raise bad(f"missing field(s) {', '.join(missing)}")
+    for key, (kind, what) in _META_TYPES.items():
+        if key in meta and not isinstance(meta[key], kind):
+            raise bad(f"{key} must be {what}, got {json.dumps(meta[key])[:60]}")
+    names = meta.get("building_names", [])
+    if not all(isinstance(n, str) for n in names):
+        raise bad("building_names must be a list of strings")
+    origin = meta.get("origin", [0.0, 0.0])
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin)
+    if len(origin) != 2 or not numbers or not all(np.isfinite(origin)):
+        raise bad(f"origin must be a list of two finite numbers, got {json.dumps(origin)[:60]}")
+    meta.pop("format_version")
+    return meta | {"building_names": tuple(names), "origin": (float(origin[0]), float(origin[1]))}
 
 
 def validate_map(city: CityMap) -> None:

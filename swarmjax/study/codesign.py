@@ -27,7 +27,8 @@ import numpy as np
 
 from swarmjax.env.types import TALENT_NAMES
 from swarmjax.errors import SwarmjaxError
-from swarmjax.io import write_json
+from swarmjax.io import check_output_dir, write_json
+from swarmjax.runlock import locked
 from swarmjax.study.stages import Stage, run_stages
 
 # TrainConfig fields the study owns, with how to change them instead of through ``overrides``.
@@ -123,7 +124,8 @@ def _train(cfg: StudyConfig, mode: str, folder: Path, results: dict) -> dict:
     config = cfg.train_config(mode)
     # Both trainings get the same decoder object and the fixed design, so they share one program.
     talents = talent_space(config, results["pareto"]["model"])
-    resume = (folder / "checkpoints").exists() and any((folder / "checkpoints").iterdir())
+    # A killed attempt is resumed from its newest checkpoint that verifies, or started afresh.
+    resume = (folder / "config.json").exists()
     learned = train_run(
         folder,
         config,
@@ -229,5 +231,7 @@ def run_codesign(out: str | Path, cfg: StudyConfig, *, log=print) -> dict:
 
         open_map(cfg.map_path)  # a bad map fails here, before any stage starts
     cfg.train_config("codesign")  # and so does an impossible training budget
-    run_stages(out, codesign_stages(cfg), cfg.record(), log=log)
-    return json.loads((Path(out) / "report.json").read_text())
+    check_output_dir(out, ("study.json", "report.json", "report.md"))
+    with locked(out):
+        run_stages(out, codesign_stages(cfg), cfg.record(), log=log)
+        return json.loads((Path(out) / "report.json").read_text())

@@ -46,6 +46,7 @@ from swarmjax.devices import divisor_at_most, use_devices
 from swarmjax.env.types import TALENT_NAMES, EnvParams
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path, write_json
+from swarmjax.runlock import locked
 from swarmjax.study.evaluate import rollout, summarize
 from swarmjax.study.nested_report import write_report
 from swarmjax.study.stages import Stage, run_stages
@@ -500,12 +501,12 @@ def _write_run(folder: Path, cfg: NestedConfig, result: PopulationResult, seed: 
     from swarmjax.train.checkpoint import CheckpointStore
     from swarmjax.train.curves import plot_curves
     from swarmjax.train.progress import MetricsLog, metric_rows
-    from swarmjax.train.run import _map_record
+    from swarmjax.train.run import map_record
 
     config = cfg.train_config()
     meta = {
         "train": config.to_dict(),
-        "map": _map_record(cfg.map_path),
+        **map_record(cfg.map_path),
         "seeds": seeds,
         "devices": 1,
         "seed": seed,
@@ -684,7 +685,8 @@ def run_nested(out: str | Path, cfg: NestedConfig, *, compare: bool = False, log
         open_map(cfg.map_path)  # a bad map fails here, before any stage starts
     t0 = time.perf_counter()
     stages = nested_stages(cfg, compare=compare, log=log, progress=progress)
-    results = run_stages(out, stages, dataclasses.asdict(cfg), log=log)
-    write_report(Path(out), cfg, results, wall_s=time.perf_counter() - t0)
-    log(f"report: {Path(out) / 'report.md'}")
-    return json.loads((Path(out) / "report.json").read_text())
+    with locked(out):
+        results = run_stages(out, stages, dataclasses.asdict(cfg), log=log)
+        write_report(Path(out), cfg, results, wall_s=time.perf_counter() - t0)
+        log(f"report: {Path(out) / 'report.md'}")
+        return json.loads((Path(out) / "report.json").read_text())

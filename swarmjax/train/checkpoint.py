@@ -5,13 +5,22 @@ running environments, the PRNG key, the update count), so a resumed run continue
 Orbax writes each checkpoint into a temporary directory and renames it into place when it is
 complete, so a kill at any moment leaves the previous checkpoint intact: at most the work since
 it is lost. The two newest checkpoints are kept.
+
+A writer deletes the temporary directories that a killed save left behind. After each save, the
+SHA-256 of every file of the checkpoint goes into ``checkpoints/sha256.json``; restoring checks
+it, as orbax does not notice a changed byte of array data. A checkpoint that fails the check or
+does not restore is reported and passed over for the next older one, and a writer renames it to
+``N.damaged`` so that the run can save step ``N`` again.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
+import shutil
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import jax
 import jax.numpy as jnp
@@ -19,31 +28,104 @@ import numpy as np
 import orbax.checkpoint as ocp
 
 from swarmjax.errors import SwarmjaxError
+from swarmjax.io import write_json
+
+DIGESTS = "sha256.json"
+#: What orbax appends to the name of a checkpoint directory while it is being written.
+TMP_SUFFIX = ".orbax-checkpoint-tmp"
 
 
 class CheckpointStore:
     """The ``checkpoints/`` directory of a run; steps are update counts.
 
     Args:
-        directory: where the checkpoints live (created if missing).
+        directory: where the checkpoints live.
         max_to_keep: how many of the newest checkpoints to keep.
+        writable: open it to save (it is created, and what killed saves left is deleted);
+            otherwise it is only read, and a missing directory has no checkpoints.
     """
 
-    def __init__(self, directory: str | os.PathLike, max_to_keep: int = 2):
+    def __init__(self, directory: str | os.PathLike, max_to_keep: int = 2, *, writable: bool = True):
         self.directory = Path(directory).absolute()
-        options = ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True, enable_async_checkpointing=False)
-        self._manager = ocp.CheckpointManager(
-            self.directory, options=options, item_handlers=ocp.StandardCheckpointHandler()
+        self.writable = writable
+        if writable:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            for leftover in self.directory.glob(f"*{TMP_SUFFIX}*"):
+                shutil.rmtree(leftover)
+        options = ocp.CheckpointManagerOptions(
+            max_to_keep=max_to_keep, create=writable, read_only=not writable, enable_async_checkpointing=False
         )
+        self._manager = None
+        if writable or self.directory.is_dir():
+            self._manager = ocp.CheckpointManager(
+                self.directory, options=options, item_handlers=ocp.StandardCheckpointHandler()
+            )
+
+    def steps(self) -> list[int]:
+        """The complete checkpoints' update counts, oldest first (a killed save's leftovers are not among them)."""
+        return [] if self._manager is None else sorted(self._manager.all_steps())
 
     def latest_step(self) -> int | None:
         """The newest complete checkpoint's update count, or ``None``."""
-        return self._manager.latest_step()
+        steps = self.steps()
+        return steps[-1] if steps else None
 
     def save(self, step: int, state: Any) -> None:
         """Write ``state`` as checkpoint ``step`` (returns once it is on disk)."""
         self._manager.save(step, args=ocp.args.StandardSave(state), force=True)
         self._manager.wait_until_finished()
+        digests = self._digests()
+        digests[str(step)] = self._digest(step)
+        write_json(self.directory / DIGESTS, {k: v for k, v in digests.items() if int(k) in self.steps()})
+
+    def _digests(self) -> dict[str, str]:
+        path = self.directory / DIGESTS
+        try:
+            return json.loads(path.read_text()) if path.is_file() else {}
+        except json.JSONDecodeError:
+            return {}  # a damaged record: each checkpoint is then as good as orbax finds it
+
+    def _digest(self, step: int) -> str:
+        folder = self.directory / str(step)
+        h = hashlib.sha256()
+        for path in sorted(p for p in folder.rglob("*") if p.is_file()):
+            h.update(str(path.relative_to(folder)).encode() + b"\0")
+            h.update(path.read_bytes())
+        return h.hexdigest()
+
+    def _check(self, step: int) -> None:
+        """Raise ``ValueError`` if checkpoint ``step``'s files differ from what was saved.
+
+        A checkpoint without a recorded digest (saved by an older swarmjax, or killed between
+        the save and the record) is left to orbax's own checks.
+        """
+        expected = self._digests().get(str(step))
+        if expected is not None and self._digest(step) != expected:
+            raise ValueError("its files differ from what was saved (SHA-256)")
+
+    def restore_newest(self, read: Callable[[int], Any]) -> tuple[Any, int | None, list[str]]:
+        """``read(step)`` of the newest checkpoint that verifies and restores.
+
+        Returns:
+            ``(restored, step, skipped)``: ``step`` is ``None`` (and ``restored`` too) when no
+            checkpoint is left; ``skipped`` says which newer ones were passed over and why. A
+            writer renames those to ``N.damaged``.
+        """
+        skipped = []
+        for step in reversed(self.steps()):
+            try:
+                self._check(step)
+                restored = read(step)
+            except Exception as err:  # noqa: BLE001 - orbax and TensorStore raise many kinds
+                skipped.append(f"checkpoint {step} ({_reason(err)})")
+                if self.writable:
+                    damaged = self.directory / f"{step}.damaged"
+                    shutil.rmtree(damaged, ignore_errors=True)
+                    os.replace(self.directory / str(step), damaged)
+                    self._manager.reload()
+                continue
+            return restored, step, skipped
+        return None, None, skipped
 
     def restore(self, like: Any, step: int | None = None) -> Any:
         """Checkpoint ``step`` (default: the newest) as a pytree shaped like ``like``.
@@ -66,7 +148,14 @@ class CheckpointStore:
         step = self.latest_step() if step is None else step
         if step is None:
             raise SwarmjaxError(f"no checkpoint in {self.directory}; train first")
-        return self._restore_here(step, self._manager.item_metadata(step).tree)["params"]
+        try:
+            self._check(step)
+            return self._restore_here(step, self._manager.item_metadata(step).tree)["params"]
+        except Exception as err:  # noqa: BLE001 - orbax and TensorStore raise many kinds
+            raise SwarmjaxError(
+                f"checkpoint {step} in {self.directory} is damaged ({_reason(err)}); run the same "
+                "`swarmjax train` again with --resume, which rebuilds it from an older checkpoint"
+            ) from None
 
     def _restore_here(self, step: int, like: Any) -> Any:
         # Orbax would put every array back on the devices it was saved from, and refuses when this
@@ -80,4 +169,10 @@ class CheckpointStore:
         return jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), restored)
 
     def close(self) -> None:
-        self._manager.close()
+        if self._manager is not None:
+            self._manager.close()
+
+
+def _reason(err: Exception) -> str:
+    """The first line of an error (TensorStore's run to pages), for a one-line message."""
+    return (str(err).strip().splitlines() or [type(err).__name__])[0][:200]

@@ -16,6 +16,9 @@ from swarmjax.scenario.banks import MAX_TRAIN_SCENARIOS
 
 MODES = ("codesign", "fixed")
 
+#: Most environment decisions per seed a run may ask for (the paper trains 3 million).
+MAX_TOTAL_STEPS = 10**10
+
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
@@ -110,6 +113,10 @@ class TrainConfig:
     shared_encoders: bool = True
 
     def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise SwarmjaxError(f"TrainConfig.{field.name} must be a finite number, got {value}")
         if self.mode not in MODES:
             raise SwarmjaxError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         if self.encoder not in ENCODERS:
@@ -135,6 +142,15 @@ class TrainConfig:
             raise SwarmjaxError(
                 f"total_steps ({self.total_steps}) is less than one update "
                 f"(num_envs x num_steps = {self.batch_size}); raise --steps"
+            )
+        if self.total_steps > MAX_TOTAL_STEPS:
+            raise SwarmjaxError(
+                f"total_steps ({self.total_steps:,}) is more than a run may train: at most {MAX_TOTAL_STEPS:,} "
+                "decisions per seed (the paper trains 3,000,000); lower --steps"
+            )
+        if self.num_updates >= 2**31:
+            raise SwarmjaxError(
+                f"{self.num_updates:,} updates do not fit the update counter (int32); raise num_envs or num_steps"
             )
         if self.batch_size % self.num_minibatches:
             raise SwarmjaxError(

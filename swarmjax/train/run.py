@@ -2,7 +2,7 @@
 
 Run directory layout::
 
-    RUN/config.json      what the run is (training config, map, seeds, devices, chunking)
+    RUN/config.json      what the run is (training config, map and its content hash, seeds, devices, chunking)
     RUN/metrics.csv      one row per update and seed (see :mod:`swarmjax.train.progress`)
     RUN/metrics.jsonl    the same rows as JSON lines
     RUN/checkpoints/     orbax checkpoints of the whole TrainState (all seeds)
@@ -11,13 +11,23 @@ Run directory layout::
 
 The chunk length is fixed by the config (it is recorded), and every chunk runs the same compiled
 program, so a resumed run goes through exactly the computations an uninterrupted one does.
+
+A run is written by one process at a time (:mod:`swarmjax.runlock`), and everything it checks
+(settings, devices, map, Pareto model, the output folder) is checked before its first write, so a
+refused command leaves the folder as it was. Checkpoints are written between chunks; a resume
+takes the newest that verifies (:class:`~swarmjax.train.checkpoint.CheckpointStore`). Training
+stops with an error at the first update whose metrics are not finite.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
+import hashlib
 import json
+import math
+import sys
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -33,7 +43,8 @@ from swarmjax.devices import divisor_at_most, use_devices
 from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
-from swarmjax.io import write_json
+from swarmjax.io import check_output_dir, write_json
+from swarmjax.runlock import locked
 from swarmjax.train.checkpoint import CheckpointStore
 from swarmjax.policy.talent import Decoder
 from swarmjax.train.config import MODES, TrainConfig
@@ -43,6 +54,14 @@ from swarmjax.train.progress import MetricsLog, ProgressBar, metric_rows, read_r
 
 #: The mapped device axis of data-parallel training.
 DATA_AXIS = "data"
+
+#: Most updates in one chunk: checkpoints (and ``--checkpoint-every``) fall between chunks, so a
+#: long run's chunks stay short enough to be saved often.
+MAX_CHUNK_UPDATES = 16
+
+#: What a run directory holds as files and as folders (checked before the first write).
+RUN_FILES = ("config.json", "metrics.csv", "metrics.jsonl", "talents.json", "curves.png")
+RUN_DIRS = ("checkpoints",)
 
 
 def build_env(
@@ -108,9 +127,16 @@ def _pareto_model(path: str, mtime_ns: int) -> tuple[Any, Decoder]:
 
 
 def default_chunk(num_updates: int) -> int:
-    """Updates per chunk: about 50 chunks per run (a live progress bar), a divisor of the run so
-    every chunk has the same length (one compilation)."""
-    return divisor_at_most(num_updates, max(1, num_updates // 50))
+    """Updates per chunk: about 50 chunks per run (a live progress bar) and at most
+    :data:`MAX_CHUNK_UPDATES`, a divisor of the run so every chunk has the same length (one
+    compilation)."""
+    return divisor_at_most(num_updates, min(MAX_CHUNK_UPDATES, max(1, num_updates // 50)))
+
+
+def check_split(config: TrainConfig, devices: int) -> None:
+    """Refuse a device count that does not split each seed's environments evenly."""
+    if config.num_envs % devices:
+        raise SwarmjaxError(f"num_envs ({config.num_envs}) must be divisible by --devices ({devices})")
 
 
 def over_seeds(fn: Callable[[TrainState], Any]) -> Callable[[TrainState], Any]:
@@ -146,8 +172,7 @@ class Compiled:
 
     def __init__(self, config: TrainConfig, env: Any, seeds: int, devices: int, chunk: int, decode: Decoder | None):
         available = use_devices(devices, jax.process_count())
-        if config.num_envs % devices:
-            raise SwarmjaxError(f"num_envs ({config.num_envs}) must be divisible by --devices ({devices})")
+        check_split(config, devices)
         self.seeds = seeds
         self.decodes = decode is not None
         seeded = functools.partial(jax.vmap, in_axes=(0, None, None))
@@ -206,19 +231,68 @@ def _compiled(config: TrainConfig, env: Any, seeds: int, devices: int, chunk: in
     return Compiled(config, env, seeds, devices, chunk, decode)
 
 
-def _map_record(map_path: str | None) -> str | None:
-    """How a run's metadata names its map: embedded names as they are, files by absolute path."""
+def map_record(map_path: str | None) -> dict[str, str | None]:
+    """How a run's metadata names its map: ``{"map": name}`` for an embedded one (``None``: the
+    default), ``{"map": absolute path, "map_sha256": content hash}`` for a file, so that a later
+    evaluation finds it and notices when the file has changed."""
     from swarmjax.maps import EMBEDDED
 
     if map_path is None or map_path in EMBEDDED:
-        return map_path
-    return str(Path(map_path).absolute())
+        return {"map": map_path}
+    path = Path(map_path).absolute()
+    return {"map": str(path), "map_sha256": file_sha256(path)}
+
+
+def file_sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _bundle_digest(spec: str | None) -> str:
+    """The content hash of the map file that a ``--map`` value (or a recorded map) names."""
+    from importlib.resources import files
+
+    from swarmjax.maps import EMBEDDED
+
+    if spec is None or spec in EMBEDDED:
+        return file_sha256(files("swarmjax.maps") / "data" / EMBEDDED[spec or "helsinki"])
+    return file_sha256(spec)
+
+
+def evaluation_map(run_dir: str | Path, requested: str | None, transfer: bool) -> tuple[str | None, bool]:
+    """The map to test a run on, and whether that is a transfer to another map than its own.
+
+    Without ``requested`` it is the map the run recorded (a file must still hold what it held);
+    a ``requested`` map with other content is refused unless ``transfer`` asks for it, as a run
+    tested on a city it never saw scores what it would there, not what it learned.
+    """
+    from swarmjax.maps import open_map
+
+    recorded = read_meta(run_dir)
+    trained, digest = recorded.get("map"), recorded.get("map_sha256")
+    name = trained or "helsinki"
+    if requested is None:
+        if transfer:
+            raise SwarmjaxError("--transfer needs --map: the map to test the run on instead of its own")
+        if digest is not None and not (Path(trained).is_file() and file_sha256(trained) == digest):
+            raise SwarmjaxError(
+                f"{str(run_dir)!r} was trained on {trained}, which is missing or has changed since (its content "
+                "hash differs); pass --map MAP --transfer to test the run on another map"
+            )
+        return trained, False
+    open_map(requested)  # a bad map is refused as such, before it is compared
+    if _bundle_digest(requested) == (digest or _bundle_digest(trained)):
+        return requested, False
+    if not transfer:
+        raise SwarmjaxError(
+            f"{str(run_dir)!r} was trained on {name}, not {requested}; add --transfer to test it on another map"
+        )
+    return requested, True
 
 
 def _run_meta(config: TrainConfig, map_path: str | None, seeds: int, devices: int, seed: int, chunk: int) -> dict:
     return {
         "train": config.to_dict(),
-        "map": _map_record(map_path),
+        **map_record(map_path),
         "seeds": seeds,
         "devices": devices,
         "seed": seed,
@@ -290,10 +364,51 @@ def train_run(
         raise SwarmjaxError(f"the chunk length ({chunk}) must divide the number of updates ({config.num_updates})")
     if talents is not None and pareto_model is not None:
         raise SwarmjaxError("train_run takes talents or a pareto_model, not both")
+    if not (math.isfinite(checkpoint_every_s) and checkpoint_every_s >= 0):
+        raise SwarmjaxError(f"--checkpoint-every must be a finite number of seconds >= 0, got {checkpoint_every_s}")
+    check_split(config, devices)
     meta = _run_meta(config, map_path, seeds, devices, seed, chunk)
     if pareto_model is not None:  # runs on the shipped model record none, as they did before
         meta["pareto_model"] = str(Path(pareto_model).absolute())
-    store_dir = run / "checkpoints"
+    talents = talent_space(config, pareto_model) if talents is None else talents
+    env = training_env(config, map_path) if env is None else env  # a bad map fails here
+    check_output_dir(run, RUN_FILES, RUN_DIRS)
+    # In a run of several processes every process trains and checkpoints its share, and process 0
+    # alone writes the run's files and holds the lock (the run directory is shared, as orbax needs).
+    primary = jax.process_index() == 0
+    with locked(run) if primary else contextlib.nullcontext():
+        _check_run_dir(run, meta, resume)
+        if primary:
+            write_json(run / "config.json", meta)
+        compiled = compiled_for(config, env, seeds, devices, chunk, talents.get("decode"))
+        start = {"codesign": config.codesign, "design": talents.get("fixed_talents")}
+        store = CheckpointStore(run / "checkpoints")
+        bar = None
+        try:
+            state, done = _starting_state(run, store, compiled, seed, start, resume, primary)
+            log = MetricsLog(run, keep_up_to=done) if primary else None
+            bar = ProgressBar(config.num_updates, done, codesign=config.codesign, disable=not (progress and primary))
+            last_save = time.monotonic()
+            while done < config.num_updates:
+                state, metrics = compiled.chunk(state)
+                rows = metric_rows(jax.device_get(metrics), done, config.batch_size)
+                _refuse_non_finite(rows, store.latest_step())
+                done += chunk
+                if log is not None:
+                    log.append(rows)
+                bar.update(rows)
+                if time.monotonic() - last_save >= checkpoint_every_s or done >= config.num_updates:
+                    store.save(done, state)
+                    last_save = time.monotonic()
+        finally:
+            if bar is not None:
+                bar.close()
+            store.close()
+        return _finish(run, compiled.trainer, state, seeds, config)
+
+
+def _check_run_dir(run: Path, meta: dict, resume: bool) -> None:
+    """A resume continues a run of the same settings; a fresh start needs a folder without one."""
     if resume:
         recorded = read_meta(run)
         if recorded != meta:
@@ -301,44 +416,60 @@ def train_run(
             raise SwarmjaxError(
                 f"{str(run)!r} was started with other settings ({', '.join(changed)}); resume with the same ones"
             )
-    elif store_dir.exists() and any(store_dir.iterdir()):
+        return
+    existing = CheckpointStore(run / "checkpoints", writable=False)
+    steps = existing.steps()
+    existing.close()
+    if steps:
         raise SwarmjaxError(f"{str(run)!r} already holds a run; pass --resume to continue it or choose another --out")
-    talents = talent_space(config, pareto_model) if talents is None else talents  # a bad model fails before any write
-    # In a run of several processes every process trains and checkpoints its share, and process 0
-    # alone writes the run's files (the run directory is shared, as orbax needs it to be).
-    primary = jax.process_index() == 0
-    if primary:
-        write_json(run / "config.json", meta)
 
-    env = training_env(config, map_path) if env is None else env
-    compiled = compiled_for(config, env, seeds, devices, chunk, talents.get("decode"))
-    start = {"codesign": config.codesign, "design": talents.get("fixed_talents")}
-    store = CheckpointStore(store_dir)
-    done = store.latest_step() if resume else None
-    if resume and done is None:
-        raise SwarmjaxError(f"{str(run)!r} has no checkpoint to resume from; start it without --resume")
-    if done is None:
-        state, done = compiled.start(seed, **start), 0
-    else:
-        state = store.restore(compiled.abstract_state(seed, **start), done)
-    log = MetricsLog(run, keep_up_to=done) if primary else None
-    bar = ProgressBar(config.num_updates, done, codesign=config.codesign, disable=not (progress and primary))
-    last_save = time.monotonic()
-    try:
-        while done < config.num_updates:
-            state, metrics = compiled.chunk(state)
-            rows = metric_rows(jax.device_get(metrics), done, config.batch_size)
-            done += chunk
-            if log is not None:
-                log.append(rows)
-            bar.update(rows)
-            if time.monotonic() - last_save >= checkpoint_every_s or done >= config.num_updates:
-                store.save(done, state)
-                last_save = time.monotonic()
-    finally:
-        bar.close()
-        store.close()
-    return _finish(run, compiled.trainer, state, seeds, config)
+
+def _note(primary: bool, text: str) -> None:
+    if primary:
+        sys.stderr.write(f"note: {text}\n")
+
+
+def _starting_state(
+    run: Path, store: CheckpointStore, compiled: Compiled, seed: int, start: dict, resume: bool, primary: bool
+) -> tuple[TrainState, int]:
+    """The state to train on from, and its update count: a fresh one, or on resume the newest
+    checkpoint that verifies; with none complete yet a resume starts afresh (nothing was lost)."""
+    if not resume:
+        return compiled.start(seed, **start), 0
+    like = compiled.abstract_state(seed, **start)
+
+    def read(step: int) -> TrainState:
+        state = store.restore(like, step)
+        counts = np.asarray(state.update.addressable_shards[0].data)
+        if not np.all(counts == step):
+            raise ValueError(f"it holds update {counts.ravel()[0]}, not {step}")
+        return state
+
+    state, done, skipped = store.restore_newest(read)
+    for text in skipped:
+        _note(primary, f"skipped {text}")
+    if done is not None:
+        _note(primary, f"resuming {run} from checkpoint {done}")
+        return state, done
+    if skipped:
+        raise SwarmjaxError(
+            f"none of the checkpoints of {str(run)!r} restores ({'; '.join(skipped)}); "
+            "start the run anew with another --out"
+        )
+    _note(primary, f"{run} has no complete checkpoint yet; starting it from the beginning (nothing was lost)")
+    return compiled.start(seed, **start), 0
+
+
+def _refuse_non_finite(rows: list[dict], saved: int | None) -> None:
+    """Stop a run whose losses, talents or returns are no longer finite numbers (a divergence)."""
+    for row in rows:
+        bad = sorted(k for k, v in row.items() if isinstance(v, float) and not math.isfinite(v))
+        if bad:
+            kept = f"checkpoint {saved} is kept" if saved else "no checkpoint was written"
+            raise SwarmjaxError(
+                f"training diverged at update {row['update']} (seed {row['seed']}): {', '.join(bad)} not finite; "
+                f"lower lr or talent_lr with --set ({kept}; metrics.jsonl ends before this update)"
+            )
 
 
 def _finish(run: Path, trainer: Trainer, state: TrainState, seeds: int, config: TrainConfig) -> dict:
@@ -374,7 +505,13 @@ def load_run(run_dir: str | Path):
         raise SwarmjaxError(f"{str(run)!r} has no talents.json; the run has not finished (resume it with --resume)")
     chosen = json.loads(talents_path.read_text())
     talents = np.asarray([[s[name] for name in TALENT_NAMES] for s in chosen["per_seed"]], np.float32)
-    params = CheckpointStore(run / "checkpoints").restore_params()
+    if not np.isfinite(talents).all():
+        raise SwarmjaxError(f"{str(talents_path)!r} holds non-finite talents; the training run diverged")
+    store = CheckpointStore(run / "checkpoints", writable=False)
+    try:
+        params = store.restore_params()
+    finally:
+        store.close()
     return make_network(config), params, talents, chosen
 
 
