@@ -1,11 +1,15 @@
 """The co-design study end to end at a tiny scale: every stage runs, the report has the SPEC keys."""
 
+import contextlib
 import json
+import random
 
 import numpy as np
 import pytest
 
+from swarmjax import io
 from swarmjax.errors import SwarmjaxError
+from swarmjax.train.checkpoint import TMP_SUFFIX, CheckpointStore
 from swarmjax.study.codesign import StudyConfig, run_codesign
 from swarmjax.study.report import DECIDING_GAP, interval_errors, interval_percent, paper_comparison, scenario_split
 
@@ -40,6 +44,59 @@ def test_rerun_reuses_every_stage(study):
     lines = []
     assert run_codesign(out, cfg, log=lines.append) == report
     assert all("reused" in line for line in lines) and len(lines) == 6
+
+
+class Killed(BaseException):
+    """A kill: not an ``Exception``, so no handler on the way up turns it into an error."""
+
+
+def _without_timings(report: dict) -> dict:
+    timed = ("training time", "whole study")
+    rows = [row for row in report["against_paper"] if not row["quantity"].startswith(timed)]
+    return {k: v for k, v in report.items() if k != "timings_s"} | {"against_paper": rows}
+
+
+def test_a_study_killed_at_random_points_and_rerun_writes_the_same_report(study, tmp_path, monkeypatch):
+    """Kill the study at a random write (a JSON or text file, or a checkpoint save, which then
+    leaves orbax's temporary folder behind, as a kill in the middle of it does) three times,
+    re-running it after each kill: it ends with the uninterrupted study's report."""
+    _, cfg, report = study
+    real_atomic, real_save = io.atomic_path, CheckpointStore.save
+    events = {"n": 0, "at": 0}
+
+    def tick() -> None:
+        events["n"] += 1
+        if events["n"] == events["at"]:
+            raise Killed
+
+    @contextlib.contextmanager
+    def atomic(path, suffix=None):
+        tick()
+        with real_atomic(path, suffix) as tmp:
+            yield tmp
+
+    def save(self, step, state):
+        if events["n"] + 1 == events["at"]:
+            (self.directory / f"{step}{TMP_SUFFIX}-1700000000" / "default").mkdir(parents=True)
+        tick()
+        real_save(self, step, state)
+
+    monkeypatch.setattr(io, "atomic_path", atomic)
+    monkeypatch.setattr(CheckpointStore, "save", save)
+    rng, out, killed_in = random.Random(32), tmp_path / "study", []
+    while len(killed_in) < 3:
+        events.update(n=0, at=rng.randint(1, 20))
+        try:
+            run_codesign(out, cfg, log=lambda s: None)
+        except Killed:
+            started = (p.parent for p in out.glob("*/attempt.json"))
+            killed_in.append([f.name for f in started if not (f / "done.json").exists()])
+        else:
+            break
+    events.update(n=0, at=0)
+    again = run_codesign(out, cfg, log=lambda s: None)
+    assert _without_timings(again) == _without_timings(report), killed_in
+    assert not list(out.rglob(f"*{TMP_SUFFIX}*"))
 
 
 def test_one_training_seed_gets_no_interval_and_no_claim_of_one(study):
