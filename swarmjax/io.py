@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -44,8 +45,19 @@ def write_json(path: str | os.PathLike, obj: Any) -> None:
 
 
 def dumps(obj: Any, **kwargs: Any) -> str:
-    """``json.dumps`` that refuses NaN and infinities (they are not JSON): no output holds them."""
-    return json.dumps(obj, allow_nan=False, **kwargs)
+    """``json.dumps`` with NaN and infinities written as ``null``: they are not JSON, and some
+    records hold them by design (an MDPSO history is ``inf`` until a design is feasible)."""
+    return json.dumps(_finite(obj), allow_nan=False, **kwargs)
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
 
 
 def write_text(path: str | os.PathLike, text: str) -> None:

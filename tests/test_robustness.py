@@ -145,13 +145,18 @@ def test_killed_saves_in_a_loop_of_real_sigkills_resume_to_the_uninterrupted_run
         return subprocess.Popen([*command, "--out", str(folder), *resume], stderr=subprocess.PIPE, text=True)
 
     while hit < kills:
+        began = time.time()
         proc = start(out)
-        began = time.monotonic()
-        # Kills fall from the moment the run has written config.json, through compiling, training
-        # and its checkpoint saves, to its end.
-        while not (out / "config.json").exists() and proc.poll() is None and time.monotonic() - began < 300:
-            time.sleep(0.02)
-        deadline = time.monotonic() + rng.uniform(0.0, 6.0)
+        # Half the kills fall in the start (loading, compiling), from when this attempt writes
+        # config.json; half in the training loop, where the checkpoint saves are, from when its
+        # metrics.jsonl has rows.
+        training = rng.random() < 0.5
+        marker, window = (out / "metrics.jsonl", 2.0) if training else (out / "config.json", 6.0)
+        while proc.poll() is None and time.time() - began < 300:
+            if marker.exists() and marker.stat().st_mtime > began and (not training or marker.stat().st_size > 0):
+                break
+            time.sleep(0.01)
+        deadline = time.monotonic() + rng.uniform(0.0, window)
         while proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.01)
         if proc.poll() is None:
@@ -286,8 +291,7 @@ def test_training_stops_at_the_first_non_finite_update_and_writes_no_nan(tiny, t
     assert "checkpoint 2 is kept" in error
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     assert max(r["update"] for r in rows) == 2 and not (out / "talents.json").exists()
-    with pytest.raises(ValueError):
-        dumps({"x": float("nan")})
+    assert dumps({"x": [float("nan"), float("inf"), 1.5]}) == '{"x": [null, null, 1.5]}'
 
 
 def test_a_run_with_non_finite_talents_is_refused_by_evaluate(whole, tmp_path, capsys):

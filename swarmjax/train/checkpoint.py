@@ -74,9 +74,10 @@ class CheckpointStore:
         """Write ``state`` as checkpoint ``step`` (returns once it is on disk)."""
         self._manager.save(step, args=ocp.args.StandardSave(state), force=True)
         self._manager.wait_until_finished()
-        digests = self._digests()
-        digests[str(step)] = self._digest(step)
-        write_json(self.directory / DIGESTS, {k: v for k, v in digests.items() if int(k) in self.steps()})
+        if jax.process_index() == 0:  # the directory is shared by the processes of a run
+            digests = self._digests()
+            digests[str(step)] = self._digest(step)
+            write_json(self.directory / DIGESTS, {k: v for k, v in digests.items() if int(k) in self.steps()})
 
     def _digests(self) -> dict[str, str]:
         path = self.directory / DIGESTS
@@ -118,7 +119,7 @@ class CheckpointStore:
                 restored = read(step)
             except Exception as err:  # noqa: BLE001 - orbax and TensorStore raise many kinds
                 skipped.append(f"checkpoint {step} ({_reason(err)})")
-                if self.writable:
+                if self.writable and jax.process_index() == 0:
                     damaged = self.directory / f"{step}.damaged"
                     shutil.rmtree(damaged, ignore_errors=True)
                     os.replace(self.directory / str(step), damaged)
