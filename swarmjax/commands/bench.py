@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import sys
 
 from swarmjax.bench import BENCHMARKS
+from swarmjax.io import dumps
 
 
 def register(sub) -> None:
@@ -26,7 +26,7 @@ def _runner(mod):
     def handler(args: argparse.Namespace) -> int:
         result = mod.run(args)
         if args.json:
-            sys.stdout.write(json.dumps(result, indent=2) + "\n")
+            sys.stdout.write(dumps(result, indent=2) + "\n")
         return 0
 
     return handler

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from swarmjax.errors import SwarmjaxError
+from swarmjax.io import dumps
 
 TALENT_KEYS = ("search_speed", "cruise_speed_mps", "range_m")
 
@@ -78,7 +79,7 @@ def _run(args: argparse.Namespace) -> int:
     if out:
         write_json(out, record)
     if args.json:
-        sys.stdout.write(json.dumps(record, indent=2) + "\n")
+        sys.stdout.write(dumps(record, indent=2) + "\n")
         return 0
     print(f"MDPSO pop {args.pop} x {args.iters} iterations: {elapsed:.2f} s (compilation included)")
     print("design:")

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 from swarmjax.errors import SwarmjaxError
+from swarmjax.io import dumps
 
 
 def register(sub) -> None:
@@ -50,7 +50,7 @@ def _run(args: argparse.Namespace) -> int:
     facts["timings_s"]["total"] = round(time.perf_counter() - t0, 3)
     facts["files"] = [str(out / "pareto.npz"), str(out / "front.csv"), *figures]
     if args.json:
-        sys.stdout.write(json.dumps(facts, indent=2) + "\n")
+        sys.stdout.write(dumps(facts, indent=2) + "\n")
         return 0
     d, lo, hi = facts["diagnostics"], facts["talent_bounds"]["lo"], facts["talent_bounds"]["hi"]
     print(f"NSGA-II {args.runs} runs x pop {args.pop} x {args.gens} gens on f_M: {t_protocol:.2f} s "

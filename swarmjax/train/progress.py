@@ -19,7 +19,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from swarmjax.env.types import TALENT_NAMES
-from swarmjax.io import write_text
+from swarmjax.io import dumps, write_text
 
 #: Scalar metrics copied as they are.
 SCALARS = (
@@ -90,7 +90,7 @@ class MetricsLog:
         self.csv = Path(run_dir) / "metrics.csv"
         rows = read_rows(self.jsonl, keep_up_to) if keep_up_to is not None else []
         self._columns: list[str] | None = list(rows[0]) if rows else None
-        write_text(self.jsonl, "".join(json.dumps(r) + "\n" for r in rows))
+        write_text(self.jsonl, "".join(dumps(r) + "\n" for r in rows))
         write_text(self.csv, self._csv_text(rows, header=True) if rows else "")
 
     def _csv_text(self, rows: Iterable[dict[str, Any]], header: bool) -> str:
@@ -109,7 +109,7 @@ class MetricsLog:
         if header:
             self._columns = list(rows[0])
         with open(self.jsonl, "a") as f:
-            f.write("".join(json.dumps(r) + "\n" for r in rows))
+            f.write("".join(dumps(r) + "\n" for r in rows))
         with open(self.csv, "a") as f:
             f.write(self._csv_text(rows, header))
 
