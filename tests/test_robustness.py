@@ -29,7 +29,7 @@ from swarmjax.maps.citymap import to_numpy
 from swarmjax.runlock import LOCK_NAME, locked
 from swarmjax.train import config as train_config
 from swarmjax.train import run as train_run_module
-from swarmjax.train.checkpoint import TMP_SUFFIX, CheckpointStore
+from swarmjax.train.checkpoint import DIGESTS, TMP_SUFFIX, CheckpointStore
 from swarmjax.train.run import MAX_CHUNK_UPDATES, default_chunk, file_sha256
 
 TRAIN = ["train", "--mode", "codesign", "--seeds", str(SEEDS), "--checkpoint-every", "0", "--no-progress"]
@@ -147,13 +147,13 @@ def test_killed_saves_in_a_loop_of_real_sigkills_resume_to_the_uninterrupted_run
     while hit < kills:
         began = time.time()
         proc = start(out)
-        # Half the kills fall in the start (loading, compiling), from when this attempt writes
-        # config.json; half in the training loop, where the checkpoint saves are, from when its
-        # metrics.jsonl has rows.
+        # Half the kills fall in the start (loading, compiling, the first chunk and save), from
+        # when this attempt writes config.json; half in the training loop (the next chunks and
+        # saves, the run's last files), from when this attempt has saved a checkpoint.
         training = rng.random() < 0.5
-        marker, window = (out / "metrics.jsonl", 2.0) if training else (out / "config.json", 6.0)
+        marker, window = (out / "checkpoints" / DIGESTS, 2.0) if training else (out / "config.json", 6.0)
         while proc.poll() is None and time.time() - began < 300:
-            if marker.exists() and marker.stat().st_mtime > began and (not training or marker.stat().st_size > 0):
+            if marker.exists() and marker.stat().st_mtime > began:
                 break
             time.sleep(0.01)
         deadline = time.monotonic() + rng.uniform(0.0, window)
