@@ -23,7 +23,7 @@ from test_cli_train import SEEDS, TINY
 
 from swarmjax.cli import main
 from swarmjax.errors import SwarmjaxError
-from swarmjax.io import dumps
+from swarmjax.io import dumps, io_errors
 from swarmjax.maps import load_map, save_map
 from swarmjax.maps.citymap import to_numpy
 from swarmjax.runlock import LOCK_NAME, locked
@@ -333,6 +333,10 @@ def test_output_paths_that_cannot_be_written_are_one_error_line(whole, tiny, tmp
 def test_a_folder_that_cannot_be_created_is_one_error_line(tiny, capsys):
     assert main([*TRAIN, "--out", "/proc/swarmjax-run"]) == 2  # /proc takes no new folders, even from root
     assert errors(capsys)[0].startswith("error: cannot create the folder '/proc/swarmjax-run': ")
+    # An I/O error later on (a full disk, say) is a user error naming the path, not a traceback.
+    with pytest.raises(SwarmjaxError, match="^cannot use '/proc/swarmjax-file': "):
+        with io_errors():
+            open("/proc/swarmjax-file", "w")
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
