@@ -379,12 +379,13 @@ def test_huge_step_counts_are_refused_at_once_and_long_runs_keep_short_chunks(tm
     def too_slow(signum, frame):
         raise AssertionError("--steps 10^16 hung")
 
-    signal.signal(signal.SIGALRM, too_slow)
+    previous = signal.signal(signal.SIGALRM, too_slow)
     signal.alarm(60)
     try:
         assert main(["train", "--mode", "codesign", "--steps", str(10**16), "--out", str(tmp_path / "r")]) == 2
     finally:
         signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
     [error] = errors(capsys)
     assert "is more than a run may train: at most 10,000,000,000 decisions per seed" in error
     assert not (tmp_path / "r").exists()
