@@ -7,6 +7,7 @@ compiled training program: two runs with equal configs compile to the same code.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 from swarmjax.errors import SwarmjaxError
@@ -14,6 +15,9 @@ from swarmjax.policy.actor_critic import NetworkConfig
 from swarmjax.scenario.banks import MAX_TRAIN_SCENARIOS
 
 MODES = ("codesign", "fixed")
+
+#: Most environment decisions per seed a run may ask for (the paper trains 3 million).
+MAX_TOTAL_STEPS = 10**10
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,6 +80,10 @@ class TrainConfig:
     kickstart_fraction: float = 0.5
 
     def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise SwarmjaxError(f"TrainConfig.{field.name} must be a finite number, got {value}")
         if self.mode not in MODES:
             raise SwarmjaxError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         for name in ("num_envs", "num_steps", "update_epochs", "num_minibatches"):
@@ -93,6 +101,15 @@ class TrainConfig:
             raise SwarmjaxError(
                 f"total_steps ({self.total_steps}) is less than one update "
                 f"(num_envs x num_steps = {self.batch_size}); raise --steps"
+            )
+        if self.total_steps > MAX_TOTAL_STEPS:
+            raise SwarmjaxError(
+                f"total_steps ({self.total_steps:,}) is more than a run may train: at most {MAX_TOTAL_STEPS:,} "
+                "decisions per seed (the paper trains 3,000,000); lower --steps"
+            )
+        if self.num_updates >= 2**31:
+            raise SwarmjaxError(
+                f"{self.num_updates:,} updates do not fit the update counter (int32); raise num_envs or num_steps"
             )
         if self.batch_size % self.num_minibatches:
             raise SwarmjaxError(
