@@ -39,7 +39,7 @@ TINY_FLAGS = [
     *(a for k in ("num_envs", "num_steps", "update_epochs", "num_minibatches", "width", "moments", "hops",
                   "heads", "lr") for a in ("--set", f"{k}={getattr(TINY, k)}")),
 ]  # fmt: skip
-HELSINKI = Path(train_config.__file__).parents[1] / "maps" / "data" / "default.npz"
+HELSINKI = Path(train_config.__file__).parents[1] / "maps" / "data" / "helsinki.npz"
 
 
 @pytest.fixture(scope="module")
