@@ -129,8 +129,9 @@ def test_bad_arguments(setup):
 
 
 def test_cli_flies_a_baseline_with_given_talents(capsys, tmp_path):
-    """``evaluate --policy greedy --talents``: a poor body costs the greedy commander successes on
-    the shipped test bank (the same 40 missions, so the comparison is paired), and bad talents or
+    """``evaluate --policy greedy --talents``: a slow body takes the greedy commander longer on the
+    shipped test bank (the same 40 missions, so the comparison is paired; on the paper's mission the
+    success rate itself does not move with the talents, ``docs/results.md``), and bad talents or
     talents with a RUN are one error line each."""
     from swarmjax.cli import main
 
@@ -141,7 +142,7 @@ def test_cli_flies_a_baseline_with_given_talents(capsys, tmp_path):
 
     default, poor = success(), success("--talents", "0.1,16,3000")
     assert poor["talents"] == {"search_speed": pytest.approx(0.1), "cruise_speed_mps": 16.0, "range_m": 3000.0}
-    assert poor["success_rate"] < default["success_rate"] - 0.05
+    assert poor["completion_time_s"] > default["completion_time_s"] + 5.0
     for bad in (["--policy", "greedy", "--talents", "1,2"], ["--policy", "random", "--talents", "2,20,5000"],
                 [str(tmp_path), "--talents", "0.5,20,5000"]):
         assert main(["evaluate", *bad]) == 2

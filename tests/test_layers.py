@@ -11,7 +11,7 @@ import pathlib
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "swarmjax"
 
 LAYERS = [
-    {"config", "errors", "io", "_compile", "rng", "devices"},
+    {"config", "errors", "io", "_compile", "rng", "devices", "runlock"},
     {"maps"},
     {"scenario"},
     {"env", "design"},

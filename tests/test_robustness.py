@@ -37,7 +37,7 @@ TRAIN = ["train", "--mode", "codesign", "--seeds", str(SEEDS), "--checkpoint-eve
 TINY_FLAGS = [
     "--preset", "quick", "--steps", str(TINY.total_steps), "--train-scenarios", str(TINY.train_scenarios),
     *(a for k in ("num_envs", "num_steps", "update_epochs", "num_minibatches", "width", "moments", "hops",
-                  "heads", "lr") for a in ("--set", f"{k}={getattr(TINY, k)}")),
+                  "heads", "lr") for a in ("--set", f"{k}={TINY.to_dict()[k]}")),
 ]  # fmt: skip
 HELSINKI = Path(train_config.__file__).parents[1] / "maps" / "data" / "helsinki.npz"
 

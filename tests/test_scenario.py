@@ -18,6 +18,7 @@ from swarmjax.scenario.banks import (
     load_bank,
     make_scenario,
     outside_ranges,
+    sample_bank,
     save_bank,
     scenario_bank,
     shipped_bank_path,
@@ -127,10 +128,12 @@ def test_shipped_test_bank_is_disjoint_and_harder_than_training():
     city, _ = default_map()
     train, test = (scenario_bank(city, EnvConfig(), split) for split in ("train", "test"))
     assert not _mission_keys(train) & _mission_keys(test)
-    # The handcrafted themes add adversaries, cut teams and time on top of the shared HARD draws.
+    # The handcrafted themes cut teams and time and turn hazards into patrols on top of the shared
+    # HARD draws (which already fill every adversary slot).
     a, b = _spec_arrays(train.scenarios), _spec_arrays(test.scenarios)
     assert b["robots"].sum(1).mean() < a["robots"].sum(1).mean()
-    assert (b["adv_type"] != ADV_NONE).sum(1).mean() > (a["adv_type"] != ADV_NONE).sum(1).mean()
+    assert (b["adv_type"] != ADV_NONE).sum(1).mean() >= (a["adv_type"] != ADV_NONE).sum(1).mean()
+    assert (b["adv_type"] == ADV_DYNAMIC).sum(1).mean() > (a["adv_type"] == ADV_DYNAMIC).sum(1).mean()
     assert b["t_max"].mean() < a["t_max"].mean()
 
 
@@ -219,7 +222,7 @@ def _set(index, value):
     [
         ({"t_max": _set(0, -5.0)}, "T_max must be a positive"),
         ({"robots": _set((0, slice(4, None)), 0)}, "zero UGV robots"),
-        ({"goal": _set(0, 9)}, "goal slot"),
+        ({"goal": _set(0, 10)}, "goal slot"),
         ({"bld": _set((0, 1), -3)}, "not a building"),
         ({"adv_radius": _set((0, slice(None)), -1.0)}, "positive radius"),
         ({"robots": lambda x: x[:, :5]}, "shape"),
@@ -328,9 +331,12 @@ def _direct_distances(city, bank) -> dict:
 def test_mission_distances_are_the_direct_computation_on_a_tiny_bank(city, banks):
     from swarmjax.scenario.banks import ScenarioBank, mission_distances
 
-    # Four training scenarios: in one (the 16th) the hazards leave every suspect reachable cautiously.
-    bank = banks["train"]
-    tiny = ScenarioBank(jax.tree.map(lambda x: x[13:17], bank.scenarios), bank.descriptions[13:17], "tiny", "train")
+    from swarmjax.scenario.generator import HARD
+
+    # Four scenarios with fewer hazards than the paper's mission, so that some cautious tours reach
+    # every suspect and some are cut off.
+    light = dataclasses.replace(HARD, suspects=(4, 6), smoke=(0, 1), bombs=(0, 1), dynamic=(0, 1))
+    tiny = ScenarioBank(sample_bank(city, EnvConfig(), light, 4, 7), ("",) * 4, "tiny", "drawn")
     got, ref = mission_distances(city, tiny), _direct_distances(city, tiny)
     assert got["scenarios"] == 4
     assert got["suspects_mean"] == pytest.approx(np.asarray(tiny.scenarios.bld_mask).sum() / 4)

@@ -137,8 +137,13 @@ def _stats_text(split: str, d: dict) -> str:
             f"shortest {s['depot_to_suspect_m']:.0f} m, straight {line['depot_to_suspect_m']:.0f} m",
             f"  between suspects:  cautious {c['between_suspects_m']:.0f} m{cut(c['between_suspects_unreachable'])}, "
             f"shortest {s['between_suspects_m']:.0f} m, straight {line['between_suspects_m']:.0f} m",
-            f"  nearest-neighbour tour from the depot:  cautious mean {c['tour_mean_m']:.0f} m, max "
-            f"{c['tour_max_m']:.0f} m ({c['tour_unreachable']} of {d['scenarios']} cut off); shortest mean "
-            f"{s['tour_mean_m']:.0f} m, max {s['tour_max_m']:.0f} m",
+            f"  nearest-neighbour tour from the depot:  cautious mean {_metres(c['tour_mean_m'])}, max "
+            f"{_metres(c['tour_max_m'])} ({c['tour_unreachable']} of {d['scenarios']} cut off); shortest mean "
+            f"{_metres(s['tour_mean_m'])}, max {_metres(s['tour_max_m'])}",
         ]
     )
+
+
+def _metres(value: float | None) -> str:
+    """A distance for the stats text; ``n/a`` where no scenario gives one."""
+    return "n/a" if value is None else f"{value:.0f} m"

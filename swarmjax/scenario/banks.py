@@ -483,8 +483,8 @@ def mission_distances(city: CityMap, bank: ScenarioBank) -> dict:
             "depot_to_suspect_unreachable": to_unreachable,
             "between_suspects_m": between_mean,
             "between_suspects_unreachable": between_unreachable,
-            "tour_mean_m": float(tours[done].mean()) if done.any() else float("inf"),
-            "tour_max_m": float(tours[done].max()) if done.any() else float("inf"),
+            "tour_mean_m": float(tours[done].mean()) if done.any() else None,
+            "tour_max_m": float(tours[done].max()) if done.any() else None,
             "tour_unreachable": int((~done).sum()),
         }
 
