@@ -12,6 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import swarmjax
 from swarmjax.cli import main
 from swarmjax.design import pareto
 from swarmjax.env import EnvConfig
@@ -96,6 +97,14 @@ def test_load_policy_acts_deterministically_within_the_mask(runs):
     action = policy_fn(jax.random.PRNGKey(0), obs)
     np.testing.assert_array_equal(action, policy_fn(jax.random.PRNGKey(1), obs))
     assert action.shape == (8,) and bool(jnp.take_along_axis(obs.action_mask, action[:, None], 1).all())
+
+
+def test_top_level_load_policy_gives_the_runs_talents_as_params(runs):
+    whole, _, _ = runs
+    policy_fn, params = swarmjax.load_policy(whole)
+    _, talents = load_policy(whole)
+    assert isinstance(params, EnvParams)
+    np.testing.assert_array_equal(params.talents, talents)
 
 
 def test_bad_input_is_one_error_line(runs, tmp_path, capsys):

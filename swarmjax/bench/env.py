@@ -76,14 +76,14 @@ def _shard(fn, devices):
 
 def measure(city, config, batch: int, steps: int, repeat: int, devices: list | None = None) -> dict:
     """One row: steps/s, episodes/s and bytes of state per environment (``batch`` split over ``devices``)."""
-    from swarmjax.env import AutoResetWrapper, SwarmEnv, random_policy
-    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.api import make
+    from swarmjax.env import AutoResetWrapper, random_policy
 
     devices = devices or jax.devices()[:1]
     if batch % len(devices):
         raise SwarmjaxError(f"batch {batch} does not split over {len(devices)} devices")
     per = batch // len(devices)
-    env = AutoResetWrapper(SwarmEnv(city, config, scenario_bank(city, config, "train").generator()))
+    env = AutoResetWrapper(make(city, "train", config=config)[0])
     params = env.default_params()
 
     def local(keys):

@@ -104,29 +104,26 @@ class AblationConfig:
 
 
 def _transfer_target(name: str, train_map: str | None):
-    """``(city, test bank)`` of a transfer test."""
-    from swarmjax.env import EnvConfig
-    from swarmjax.maps import embedded_map, open_map
+    """The environment of a transfer test, its generator the test bank."""
+    from swarmjax.api import make
+    from swarmjax.env import EnvConfig, SwarmEnv
+    from swarmjax.maps import open_map
     from swarmjax.maps.procedural import procedural_city
-    from swarmjax.scenario.banks import SPLITS, sample_bank, scenario_bank
+    from swarmjax.scenario.banks import SPLITS, sample_bank
     from swarmjax.scenario.generator import HARD, BankGenerator
 
-    config = EnvConfig()
     if name == "large_teams":
         city, _ = open_map(train_map)
         # Training draws 1-3 platoons of 2-4 robots per type; these teams fill every slot.
         ranges = dataclasses.replace(HARD, uav_platoons=(4, 4), ugv_platoons=(4, 4), robots=(5, 6))
         size, seed = SPLITS["test"]
-        return city, BankGenerator(sample_bank(city, config, ranges, size, seed))
-    city, _ = procedural_city(11) if name == "procedural_city" else embedded_map("kotka")
-    return city, scenario_bank(city, config, "test").generator()
+        return SwarmEnv(city, EnvConfig(), BankGenerator(sample_bank(city, EnvConfig(), ranges, size, seed)))
+    return make(procedural_city(11)[0] if name == "procedural_city" else "kotka", "test")[0]
 
 
 def _train_and_test(cfg: AblationConfig, variant: str) -> Callable[[Path, dict], dict]:
     def run(folder: Path, results: dict) -> dict:
-        from swarmjax.env import EnvConfig, SwarmEnv
-        from swarmjax.maps import open_map
-        from swarmjax.scenario.banks import scenario_bank
+        from swarmjax.api import make
         from swarmjax.study.trained import evaluate_run
         from swarmjax.train.run import train_run
 
@@ -135,10 +132,8 @@ def _train_and_test(cfg: AblationConfig, variant: str) -> Callable[[Path, dict],
             folder, cfg.train_config(variant), map_path=cfg.map_path, seeds=cfg.seeds, devices=cfg.devices,
             seed=cfg.seed, resume=resume,
         )
-        city, _ = open_map(cfg.map_path)
-        bank = scenario_bank(city, EnvConfig(), "test").generator()
-        env = SwarmEnv(city, generator=bank)
-        result = evaluate_run(folder, env, bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7))
+        env, _ = make(cfg.map_path, "test")
+        result = evaluate_run(folder, env, env.generator, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7))
         write_json(folder / "test.json", result)
         return {"run": str(folder), "test": result}
 
@@ -147,14 +142,13 @@ def _train_and_test(cfg: AblationConfig, variant: str) -> Callable[[Path, dict],
 
 def _stage_transfer(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
     def run(folder: Path, results: dict) -> dict:
-        from swarmjax.env import SwarmEnv
         from swarmjax.study.trained import evaluate_run
 
         out = {}
         for name in cfg.transfers:
-            city, bank = _transfer_target(name, cfg.map_path)
+            env = _transfer_target(name, cfg.map_path)
             out[name] = evaluate_run(
-                results["codesign"]["run"], SwarmEnv(city, generator=bank), bank,
+                results["codesign"]["run"], env, env.generator,
                 episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 11),
             )
         return out

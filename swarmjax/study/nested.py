@@ -554,17 +554,13 @@ def _stage_final(cfg: NestedConfig, folder: Path, results: dict, *, log, progres
 
 
 def _stage_evaluate(cfg: NestedConfig, folder: Path, results: dict) -> dict:
-    from swarmjax.env import EnvConfig, SwarmEnv
-    from swarmjax.maps import open_map
-    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.api import make
     from swarmjax.study.trained import evaluate_run
 
-    city, _ = open_map(cfg.map_path)
-    bank = scenario_bank(city, EnvConfig(), "test")
-    env = SwarmEnv(city, EnvConfig(), generator=bank.generator())
+    env, _ = make(cfg.map_path, "test")
     # The same evaluation key as the co-design study's, so both face the same victims.
     key = jax.random.PRNGKey(cfg.seed + 7)
-    out = evaluate_run(results["final"]["run"], env, bank.generator(), episodes=cfg.episodes, key=key)
+    out = evaluate_run(results["final"]["run"], env, env.generator, episodes=cfg.episodes, key=key)
     write_json(folder / "nested.json", out)
     return {"nested": out}
 

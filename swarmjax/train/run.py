@@ -30,7 +30,7 @@ from jax.sharding import Mesh, PartitionSpec
 
 from swarmjax._compile import RUN_ONCE, cpu_tuned_jit
 from swarmjax.devices import divisor_at_most, use_devices
-from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv
+from swarmjax.env import AutoResetWrapper, EnvConfig
 from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import write_json
@@ -68,14 +68,10 @@ def build_env(
 def _cached_env(
     map_path: str | None, env_config: EnvConfig, fresh_victims: bool, train_scenarios: int
 ) -> AutoResetWrapper:
-    from swarmjax.maps import open_map
-    from swarmjax.scenario.banks import scenario_bank
-    from swarmjax.scenario.generator import BankGenerator
+    from swarmjax.api import make
 
-    city, _ = open_map(map_path)
-    bank = scenario_bank(city, env_config, "train", size=train_scenarios)
-    generator = BankGenerator(bank.scenarios, shuffle_goals=fresh_victims)
-    return AutoResetWrapper(SwarmEnv(city, env_config, generator=generator))
+    env, _ = make(map_path, "train", config=env_config, size=train_scenarios, fresh_victims=fresh_victims)
+    return AutoResetWrapper(env)
 
 
 def training_env(config: TrainConfig, map_path: str | None) -> AutoResetWrapper:

@@ -1,0 +1,131 @@
+"""The top-level API: an environment in one call, a batch of episodes in one ``jit``, a trained policy.
+
+>>> env, params = swarmjax.make(scenarios="test")
+>>> metrics = swarmjax.rollout(env, swarmjax.env.greedy_policy, jax.random.key(0), 4096, params=params)
+>>> float(metrics["success"].mean())
+
+:func:`make` is in the spirit of ``gymnax.make``: it opens the map, picks the scenarios and
+returns the environment with its default parameters. :func:`rollout` plays whole episodes of a
+policy as one batch; :func:`load_policy` is a finished training run's deterministic policy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+
+from swarmjax._compile import cpu_tuned_jit
+from swarmjax.env import EnvConfig, SwarmEnv
+from swarmjax.env.types import EnvParams, Observation
+from swarmjax.errors import SwarmjaxError
+from swarmjax.maps.citymap import CityMap
+from swarmjax.scenario.generator import BankGenerator
+
+#: What ``make(scenarios=...)`` accepts: the map's training or test bank, or fresh draws.
+SCENARIOS = ("train", "test", "sample")
+
+
+def make(
+    map: str | os.PathLike | CityMap | None = None,  # noqa: A002 - the name users write
+    scenarios: str = "train",
+    *,
+    config: EnvConfig | None = None,
+    size: int | None = None,
+    fresh_victims: bool = False,
+    **overrides,
+) -> tuple[SwarmEnv, EnvParams]:
+    """A :class:`~swarmjax.env.SwarmEnv` and its default :class:`~swarmjax.env.types.EnvParams`.
+
+    Args:
+        map: an embedded map's name, a compiled ``.npz`` path, a :class:`CityMap`, or ``None`` for
+            the default map.
+        scenarios: ``"train"`` or ``"test"`` for the map's scenario bank (the shipped one on the
+            embedded map, a deterministic draw elsewhere), ``"sample"`` for a fresh scenario from
+            the default ranges at every reset.
+        config: the simulator configuration (default ``EnvConfig()``); ``overrides`` replace its
+            fields, e.g. ``make(n_bld=8)``.
+        size: scenarios in the ``train`` bank (default the paper's 30).
+        fresh_victims: the ``train`` bank draws each episode's victim building afresh among the
+            scenario's suspects (what training uses, ``TrainConfig.fresh_victims``).
+
+    Raises:
+        SwarmjaxError: an unknown map, scenario set or configuration field.
+    """
+    from swarmjax.maps import open_map
+
+    fields = {f.name for f in dataclasses.fields(EnvConfig)}
+    unknown = sorted(set(overrides) - fields)
+    if unknown:
+        raise SwarmjaxError(f"unknown EnvConfig field(s) {', '.join(unknown)}; known: {', '.join(sorted(fields))}")
+    if scenarios not in SCENARIOS:
+        raise SwarmjaxError(f"unknown scenarios {scenarios!r}; use one of {', '.join(SCENARIOS)}")
+    config = dataclasses.replace(config or EnvConfig(), **overrides)
+    city = map if isinstance(map, CityMap) else open_map(map)[0]
+    if scenarios == "sample":
+        if size is not None or fresh_victims:
+            raise SwarmjaxError("size and fresh_victims choose a scenario bank; scenarios='sample' has none")
+        return _with_params(SwarmEnv(city, config))
+    from swarmjax.scenario.banks import scenario_bank
+
+    bank = scenario_bank(city, config, scenarios, size=size)
+    return _with_params(SwarmEnv(city, config, BankGenerator(bank.scenarios, shuffle_goals=fresh_victims)))
+
+
+def _with_params(env: SwarmEnv) -> tuple[SwarmEnv, EnvParams]:
+    return env, env.default_params()
+
+
+Policy = Callable[[jax.Array, Observation], jnp.ndarray]
+
+
+def rollout(
+    env: SwarmEnv,
+    policy: Policy,
+    key: jax.Array,
+    episodes: int,
+    params: EnvParams | None = None,
+) -> dict[str, jax.Array]:
+    """Play ``episodes`` whole episodes of ``policy(key, observation) -> action`` as one batch in
+    one compiled program.
+
+    On a scenario bank episode ``i`` plays scenario ``i mod S`` (so 4,096 episodes cover a bank
+    evenly); on ``scenarios="sample"`` every episode draws its own scenario. A second call with the
+    same ``env``, ``policy`` and ``episodes`` reuses the compiled program.
+
+    Args:
+        params: the talents every episode flies (default ``env.default_params()``).
+
+    Returns:
+        Per-episode arrays: ``success`` (bool), ``reward``, ``survival`` (fraction of robots
+        alive), ``time_s`` (mission time) and ``decisions``.
+    """
+    if episodes < 1:
+        raise SwarmjaxError(f"rollout needs at least one episode, got {episodes}")
+    return _rollout(env, policy, episodes, key, env.default_params() if params is None else params)
+
+
+def _rollout(env: SwarmEnv, policy: Policy, episodes: int, key: jax.Array, params: EnvParams) -> dict:
+    from swarmjax.study.evaluate import rollout as play_bank
+
+    bank = env.generator
+    if not isinstance(bank, BankGenerator):
+        key, k_draw = jax.random.split(key)
+        bank = BankGenerator(jax.vmap(env.generator)(jax.random.split(k_draw, episodes)))
+    return play_bank(env, policy, bank, key, episodes, lambda _k: params)
+
+
+_rollout = cpu_tuned_jit(_rollout, static_argnums=(0, 1, 2))
+
+
+def load_policy(run_dir: str | os.PathLike, seed: int | None = None) -> tuple[Policy, jax.Array]:
+    """A finished run's deterministic ``policy(key, observation) -> action`` and its talents as
+    :class:`EnvParams`, ready for :func:`rollout` (``seed``: which training seed, default the one
+    the run chose)."""
+    from swarmjax.train.run import load_policy as load
+
+    policy, talents = load(run_dir, seed)
+    return policy, EnvParams(talents=jnp.asarray(talents))

@@ -1,0 +1,61 @@
+"""The top-level API as a user calls it: the documented ten-line script, ``make``'s choices and errors.
+
+(``make``'s training bank, resized and with fresh victims, is what ``swarmjax train`` flies: see
+``test_cli_train.py``.)"""
+
+import re
+from pathlib import Path
+
+import jax
+import numpy as np
+import pytest
+
+import swarmjax
+from swarmjax.env import greedy_policy
+from swarmjax.errors import SwarmjaxError
+from swarmjax.maps.procedural import procedural_city
+from swarmjax.scenario.generator import ScenarioSampler
+
+DOC = Path(__file__).parent.parent / "docs" / "api.md"
+
+
+def test_the_documented_user_script_runs(capsys):
+    script = re.search(r"```python\n(.*?)```", DOC.read_text(), re.S).group(1)
+    assert len(script.strip().splitlines()) <= 10 and "4096" in script
+    exec(compile(script, str(DOC), "exec"), {})
+    rate = float(re.fullmatch(r"greedy success rate: ([\d.]+)%\n", capsys.readouterr().out).group(1))
+    assert 0 < rate < 100
+
+
+def test_make_picks_map_scenarios_and_config():
+    city, _ = procedural_city(2)
+    env, params = swarmjax.make(city, "sample", hit_prob=0.05)
+    assert isinstance(env.generator, ScenarioSampler) and env.config.hit_prob == 0.05
+    np.testing.assert_array_equal(params.talents, env.default_params().talents)
+    # A sampled scenario per episode: the rollout's shapes, traced without compiling the simulator.
+    out = jax.eval_shape(lambda k: swarmjax.rollout(env, greedy_policy, k, 5, params=params), jax.random.key(0))
+    assert {name: x.shape for name, x in out.items()} == dict.fromkeys(
+        ("success", "reward", "survival", "time_s", "decisions"), (5,)
+    )
+
+
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"scenarios": "eval"}, "unknown scenarios"),
+        ({"n_drones": 3}, "unknown EnvConfig field"),
+        ({"n_bld": 0}, "n_bld"),
+        ({"scenarios": "sample", "size": 5}, "has none"),
+        ({"map": "atlantis"}, "atlantis"),
+    ],
+)
+def test_make_rejects_bad_input(kwargs, words):
+    with pytest.raises(SwarmjaxError, match=words):
+        swarmjax.make(**{"map": procedural_city(2)[0], **kwargs})
+
+
+def test_top_level_names_resolve_lazily():
+    assert swarmjax.decode is swarmjax.design.pareto.decode and swarmjax.finalize.__module__ == "swarmjax.design.mdpso"
+    assert {"make", "rollout", "load_policy", "default_pareto", "decode", "finalize"} <= set(dir(swarmjax))
+    with pytest.raises(AttributeError):
+        swarmjax.nonexistent  # noqa: B018
