@@ -1,7 +1,8 @@
-"""The ``swarmjax`` command line.
+"""The ``swarmjax`` command line (also ``python -m swarmjax``).
 
 Each subcommand lives in :mod:`swarmjax.commands` as a module with ``register(subparsers)``; this file
-only wires them together and turns user errors into one ``error: ...`` line with exit code 2.
+only wires them together. Bad input (:class:`SwarmjaxError`) is one ``error: ...`` line and exit code
+2; anything else is a bug in swarmjax: its traceback, a line asking for a report, exit code 1.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import argparse
 import importlib
 import os
 import sys
+import traceback
 from typing import Sequence
 
 from swarmjax.errors import SwarmjaxError
@@ -56,6 +58,11 @@ def enable_compilation_cache() -> None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
+def progress_line(line: str) -> None:
+    """A study's progress with ``--json``: on stderr, so stdout holds only the JSON document."""
+    print(line, file=sys.stderr, flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command != "bench":
@@ -68,6 +75,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("error: interrupted\n")
         return 130
+    except Exception:  # noqa: BLE001 - not the user's input: show where it broke
+        traceback.print_exc()
+        sys.stderr.write(
+            f"swarmjax {_version()} hit an internal error, a bug: please report it with the command and the traceback\n"
+        )
+        return 1
 
 
 if __name__ == "__main__":

@@ -99,6 +99,14 @@ def test_load_policy_acts_deterministically_within_the_mask(runs):
     assert action.shape == (8,) and bool(jnp.take_along_axis(obs.action_mask, action[:, None], 1).all())
 
 
+def test_train_json_is_the_talents_document(runs, tmp_path, capsys):
+    whole, _, _ = runs
+    args = ["train", "--mode", "codesign", "--seeds", str(SEEDS), "--checkpoint-every", "0", "--no-progress"]
+    capsys.readouterr()
+    assert main([*args, "--json", "--out", str(tmp_path / "again")]) == 0
+    assert json.loads(capsys.readouterr().out) == json.loads((whole / "talents.json").read_text())
+
+
 def test_top_level_load_policy_gives_the_runs_talents_as_params(runs):
     whole, _, _ = runs
     policy_fn, params = swarmjax.load_policy(whole)

@@ -33,12 +33,22 @@ def test_stages_run_once_and_are_reused(tmp_path):
 
 def test_failure_names_stage_and_keeps_earlier(tmp_path):
     calls = []
-    with pytest.raises(SwarmjaxError, match="stage 'b' failed with RuntimeError: boom"):
+    # A bug stays a bug (its own type and traceback, not bad input), with a note naming the stage.
+    with pytest.raises(RuntimeError, match="boom") as err:
         run_stages(tmp_path, _stages(calls, fail_at="b"), {}, log=lambda s: None)
+    assert any("in stage 'b'" in note for note in err.value.__notes__)
     assert (tmp_path / "a" / "done.json").exists() and not (tmp_path / "b" / "done.json").exists()
     calls.clear()
     run_stages(tmp_path, _stages(calls), {}, log=lambda s: None)
     assert calls == ["b", "c"]  # a is reused
+
+
+def test_bad_input_in_a_stage_stays_bad_input_and_names_the_stage(tmp_path):
+    def refuse(folder, results):
+        raise SwarmjaxError("no such map")
+
+    with pytest.raises(SwarmjaxError, match="stage 'x' failed: no such map"):
+        run_stages(tmp_path, [Stage("x", "X", refuse)], {}, log=lambda s: None)
 
 
 def test_other_configuration_is_refused(tmp_path):

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+
+from swarmjax.cli import progress_line
 
 
 def register(sub) -> None:
@@ -25,6 +29,7 @@ def register(sub) -> None:
         help="a TrainConfig field for both trainings (repeatable), e.g. --set greedy_prior=6",
     )
     p.add_argument("--out", required=True, help="study folder; re-running with it reuses finished stages")
+    p.add_argument("--json", action="store_true", help="print report.json on stdout (progress goes to stderr)")
     p.set_defaults(func=_run)
 
 
@@ -41,6 +46,10 @@ def _run(args: argparse.Namespace) -> int:
         steps=args.steps, seed=args.seed, overrides=parse_overrides(args.overrides, STUDY_SETS),
     )
     cfg = dataclasses.replace(cfg, devices=parse_devices(args.devices, cfg.train_config("codesign").num_envs))
+    if args.json:
+        report = run_codesign(args.out, cfg, log=progress_line)
+        sys.stdout.write(json.dumps(report, indent=2) + "\n")
+        return 0
     report = run_codesign(args.out, cfg)
     print(report["effect"])
     print(comparison_text(report["against_paper"]))

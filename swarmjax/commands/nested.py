@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+
+from swarmjax.cli import progress_line
 
 
 def _sizes(text: str) -> tuple[int, ...]:
@@ -39,6 +43,7 @@ def register(sub) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--out", required=True, help="study folder; re-running with it reuses finished stages")
+    p.add_argument("--json", action="store_true", help="print report.json on stdout (progress goes to stderr)")
     p.set_defaults(func=_run)
 
 
@@ -60,6 +65,10 @@ def _run(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     cfg = cfg.replace(devices=parse_devices(args.devices, cfg.population))
+    if args.json:
+        report = run_nested(args.out, cfg, compare=args.compare, progress=not args.no_progress, log=progress_line)
+        sys.stdout.write(json.dumps(report, indent=2) + "\n")
+        return 0
     report = run_nested(args.out, cfg, compare=args.compare, progress=not args.no_progress)
     print(report["effect"])
     cost = report["cost_model"]

@@ -57,6 +57,7 @@ def register(sub) -> None:
         "--checkpoint-every", type=float, default=60.0, metavar="SECONDS", help="seconds between checkpoints"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the learned talents as one JSON object")
     p.set_defaults(func=run)
 
 
@@ -64,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     import jax
 
     from swarmjax.devices import join_processes, parse_devices
+    from swarmjax.env.types import TALENT_NAMES
     from swarmjax.errors import SwarmjaxError
     from swarmjax.train.config import parse_overrides, preset
     from swarmjax.train.run import train_run
@@ -91,6 +93,11 @@ def run(args: argparse.Namespace) -> int:
         checkpoint_every_s=args.checkpoint_every,
         progress=not args.no_progress,
     )
-    if jax.process_index() == 0:
-        sys.stdout.write(json.dumps(talents) + "\n")
+    if jax.process_index() != 0:
+        return 0
+    if args.json:
+        sys.stdout.write(json.dumps(talents, indent=2) + "\n")
+    else:
+        learned = ", ".join(f"{name} {talents[name]:.4g}" for name in TALENT_NAMES)
+        sys.stdout.write(f"{talents['mode']} run, seed {talents['seed']}: {learned} ({args.out}/talents.json)\n")
     return 0

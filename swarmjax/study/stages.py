@@ -48,7 +48,8 @@ def run_stages(
     """Run ``stages`` in order under ``out``; returns ``{stage: summary}`` with ``seconds`` each.
 
     Raises:
-        SwarmjaxError: ``out`` holds a study with another configuration, or a stage failed.
+        SwarmjaxError: ``out`` holds a study with another configuration, or a stage met bad input.
+        Exception: whatever else a stage raised, with a note naming the stage.
     """
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
@@ -79,10 +80,10 @@ def run_stages(
             summary = stage.run(folder, results)
         except SwarmjaxError as err:
             raise SwarmjaxError(f"stage {stage.name!r} failed: {err} (earlier stages are kept in {root})") from None
-        except Exception as err:  # noqa: BLE001 - report which stage broke, keep what is done
-            raise SwarmjaxError(
-                f"stage {stage.name!r} failed with {type(err).__name__}: {err} (earlier stages are kept in {root})"
-            ) from err
+        except Exception as err:
+            # A bug, not bad input: it keeps its type and traceback, and says which stage broke.
+            err.add_note(f"in stage {stage.name!r} of the study in {root} (earlier stages are kept)")
+            raise
         summary = dict(summary, seconds=time.perf_counter() - t0 + sum(earlier))
         if earlier:
             summary["earlier_attempts_s"] = earlier
