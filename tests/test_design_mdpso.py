@@ -32,6 +32,7 @@ def test_known_designs_are_recovered_from_their_talents(targets):
 
 
 def test_beats_evosax_pso_at_equal_evaluations(targets):
+    pytest.importorskip("evosax")  # a bench extra, not a runtime dependency
     scale = jnp.asarray(mdpso.default_scale())
     ours, theirs = [], []
     for seed in range(2):

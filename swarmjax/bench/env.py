@@ -62,16 +62,9 @@ def _shard(fn, devices):
     from jax.sharding import Mesh, PartitionSpec
 
     mesh, spec = Mesh(np.asarray(devices), ("envs",)), PartitionSpec("envs")
-    try:
-        shard_map = jax.shard_map
-        kwargs = {"check_vma": False}
-    except AttributeError:  # older JAX
-        from jax.experimental.shard_map import shard_map
-
-        kwargs = {"check_rep": False}
     # The environments are independent, so no collective is needed; the variance check is off
     # because the env builds per-episode constants (a reset) that its loops then mix with keys.
-    return shard_map(fn, mesh=mesh, in_specs=spec, out_specs=spec, **kwargs)
+    return jax.shard_map(fn, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
 
 
 def measure(city, config, batch: int, steps: int, repeat: int, devices: list | None = None) -> dict:

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from swarmjax.bench.common import block, device_info, timed
+from swarmjax.errors import SwarmjaxError
 
 #: Designs whose talents serve as targets: light and long-range, balanced, heavy and fast.
 TARGET_DESIGNS = np.array(
@@ -68,7 +69,12 @@ def _evosax_pso(key, target, scale, *, pop, iters):
 
 
 def run(args) -> dict:
+    from importlib.util import find_spec
+
     from swarmjax.design import mdpso, quadcopter
+
+    if find_spec("evosax") is None:
+        raise SwarmjaxError("`swarmjax bench mdpso` needs evosax: pip install 'swarmjax[bench]'")
 
     scale = jnp.asarray(mdpso.default_scale())
     targets = np.asarray(jax.vmap(quadcopter.talents)(TARGET_DESIGNS))

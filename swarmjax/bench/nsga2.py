@@ -79,7 +79,7 @@ def _pymoo(problem, args) -> dict:
         from pymoo.optimize import minimize
         from pymoo.problems import get_problem
     except ImportError:
-        raise SwarmjaxError("`swarmjax bench nsga2` needs pymoo: pip install 'swarmjax[dev]'") from None
+        raise SwarmjaxError("`swarmjax bench nsga2` needs pymoo: pip install 'swarmjax[bench]'") from None
     kwargs = {"n_var": len(problem.lower)} if problem.name.startswith("dtlz") else {}
     target = get_problem(problem.pymoo_name, **kwargs)
     fs, feas = [], []
