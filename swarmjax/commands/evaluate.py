@@ -5,7 +5,8 @@ tested as in the paper's testing phase: deterministic actions and talents, every
 intervals over the seeds. ``--talents S,C,R`` flies a baseline commander with that design instead
 of the environment's default: a policy-free check of how much the body matters on a bank (if the
 greedy commander's success does not move with the talents, no co-design can gain there).
-``--replay`` draws one episode of the first bank scenario to a PNG.
+``--replay`` draws one episode of the first bank scenario to a PNG, or animates it decision by
+decision as a GIF (or an MP4 where ffmpeg is installed).
 """
 
 from __future__ import annotations
@@ -29,7 +30,10 @@ def register(sub) -> None:
     p.add_argument("--episodes", type=int, default=250, help="episodes per seed (default 250)")
     p.add_argument("--seeds", type=int, default=5, help="independent seeds for the 95%% intervals (default 5)")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
-    p.add_argument("--replay", metavar="OUT.png", help="also draw one episode of the first scenario")
+    p.add_argument(
+        "--replay", metavar="OUT.png|OUT.gif|OUT.mp4",
+        help="also draw one episode of the first scenario: a picture (.png), an animation (.gif; .mp4 with ffmpeg)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -39,6 +43,8 @@ def run(args: argparse.Namespace) -> int:
         raise SwarmjaxError("give either a RUN directory or --policy random|greedy")
     if args.episodes < 1 or args.seeds < 1:
         raise SwarmjaxError("--episodes and --seeds must be at least 1")
+    if args.replay and not args.replay.lower().endswith((".png", ".gif", ".mp4")):
+        raise SwarmjaxError(f"--replay {args.replay!r} must end in .png, .gif or .mp4")
     if args.talents is not None and args.run is not None:
         raise SwarmjaxError("--talents is for --policy; a RUN flies the talents it learned")
 
@@ -82,9 +88,14 @@ def run(args: argparse.Namespace) -> int:
         result["talents"] = dict(zip(TALENT_NAMES, map(float, params.talents)))
     result |= {"policy": name, "scenarios": args.scenarios, "bank": bank.source}
     if args.replay:
-        from swarmjax.env.render import replay_png
+        from swarmjax.env.render import animate, plot_replay
+        from swarmjax.figures import save_png
 
-        replay_png(args.replay, city, result.pop("replay"), title=f"{name} on {args.scenarios} scenario 0")
+        title, episode = f"{name} on {args.scenarios} scenario 0", result.pop("replay")
+        if args.replay.lower().endswith(".png"):
+            save_png(plot_replay(city, episode, title=title), args.replay)
+        else:
+            animate(args.replay, city, episode, title=title)
         result["replay"] = args.replay
     if args.json:
         sys.stdout.write(json.dumps(result, indent=2) + "\n")

@@ -77,12 +77,13 @@ def _import(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    from swarmjax.figures import save_png
     from swarmjax.maps import load_map
-    from swarmjax.maps.plot import save_map_png
+    from swarmjax.maps.plot import plot_map
 
     if not args.png.endswith(".png"):
         raise SwarmjaxError(f"--png {args.png!r} must end in .png")
     city, info = load_map(args.map)
-    save_map_png(args.png, city, info)
+    save_png(plot_map(city, info), args.png, dpi=130)
     print(f"{args.png}: {info.name}, {city.n_nodes} street nodes, {city.n_buildings} buildings")
     return 0

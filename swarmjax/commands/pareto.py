@@ -30,6 +30,7 @@ def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from swarmjax.design import pareto, quadcopter
+    from swarmjax.figures import save_png
     from swarmjax.io import write_text
 
     out = Path(args.out)
@@ -44,8 +45,8 @@ def _run(args: argparse.Namespace) -> int:
     write_text(out / "front.csv", header + "\n" + "\n".join(",".join(f"{v:.6g}" for v in row) for row in rows) + "\n")
     figures = []
     if not args.no_figures:
-        pareto.plot_pareto(out / "pareto.png", protocol.model, protocol.talents)
-        pareto.plot_talent_space(out / "talent_space.png", front_talents=protocol.talents)
+        save_png(pareto.plot_pareto(protocol.model, protocol.talents), out / "pareto.png", dpi=120)
+        save_png(pareto.plot_talent_space(front_talents=protocol.talents), out / "talent_space.png", dpi=110)
         figures = [str(out / "pareto.png"), str(out / "talent_space.png")]
     facts["timings_s"]["total"] = round(time.perf_counter() - t0, 3)
     facts["files"] = [str(out / "pareto.npz"), str(out / "front.csv"), *figures]

@@ -413,22 +413,26 @@ def default_pareto() -> ParetoModel:
 # --------------------------------------------------------------------------------------------------
 
 
-def plot_pareto(path: str | os.PathLike, model: ParetoModel, front_talents) -> None:
+def plot_pareto(model: ParetoModel, front_talents, *, ax=None):
     """Paper Fig. 7: front points coloured by range over the surrogate's range contours, with the
-    Q05/Q95 cruise band, in the search-cruise plane; and the surrogate surface in 3-D. Written atomically."""
-    import matplotlib
+    Q05/Q95 cruise band, in the search-cruise plane; and the surrogate surface in 3-D.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Draws on ``ax`` (two axes, the second a 3-D one) if given, else on a new figure; returns the figure.
+    """
+    from swarmjax.figures import new_figure, panels
 
+    if ax is None:
+        fig = new_figure((12, 5))
+        ax = (fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2, projection="3d"))
+    fig, (ax, ax3) = panels(ax, 1, 2, figsize=(12, 5))
+    if ax3.name != "3d":
+        raise SwarmjaxError("plot_pareto draws its second panel in 3-D: give axes made with projection='3d'")
     front = np.asarray(front_talents)
     s = np.linspace(float(model.lo[0]), float(model.hi[0]), 120)
     c = np.linspace(float(model.lo[1]), float(model.hi[1]), 120)
     ss, cc = np.meshgrid(s, c)
     rr = np.asarray(predict_range(model, jnp.asarray(ss, jnp.float32), jnp.asarray(cc, jnp.float32)))
     band_lo, band_hi = (np.asarray(b) for b in cruise_band(model, jnp.asarray(s, jnp.float32)))
-    fig = plt.figure(figsize=(12, 5))
-    ax = fig.add_subplot(1, 2, 1)
     ax.contour(ss, cc, rr / 1000, levels=12, colors="0.6", linewidths=0.7)
     points = ax.scatter(front[:, 0], front[:, 1], c=front[:, 2] / 1000, cmap="viridis", s=14)
     ax.plot(s, band_lo, "r--", label="Q05 of cruise")
@@ -437,26 +441,20 @@ def plot_pareto(path: str | os.PathLike, model: ParetoModel, front_talents) -> N
     ax.set(xlabel="search speed (-)", ylabel="cruise speed (m/s)", title="Talent Pareto front and decoder band")
     ax.legend(loc="upper right")
     fig.colorbar(points, ax=ax, label="flight range (km)")
-    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
     # The surface is drawn only inside the band: that is the part the decoder can reach.
     inside = (cc >= np.interp(ss, s, band_lo)) & (cc <= np.interp(ss, s, band_hi))
     ax3.plot_surface(ss, cc, np.where(inside, rr, np.nan) / 1000, cmap="viridis", alpha=0.5, linewidth=0)
     ax3.scatter(front[:, 0], front[:, 1], front[:, 2] / 1000, c="k", s=5)
     ax3.set(xlabel="search speed", ylabel="cruise (m/s)", zlabel="range (km)",
             title=f"range = f_S(search, cruise), degree {model.range_degree}")
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=120)
-    plt.close(fig)
+    return fig
 
 
-def plot_talent_space(path: str | os.PathLike, key: jax.Array | None = None, n: int = 4000, front_talents=None) -> None:
+def plot_talent_space(key: jax.Array | None = None, n: int = 4000, front_talents=None, *, ax=None):
     """Talents of ``n`` random feasible designs, pairwise, to show that they conflict (paper 2.A,
-    principle 4); the Pareto front is overlaid when given. Written atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    principle 4); the Pareto front is overlaid when given. Draws on ``ax`` (three axes) if given,
+    else on a new figure; returns the figure."""
+    from swarmjax.figures import panels
 
     x = quadcopter.sample(jax.random.PRNGKey(0) if key is None else key, n)
     t = np.asarray(quadcopter.batch_talents(x))
@@ -464,7 +462,7 @@ def plot_talent_space(path: str | os.PathLike, key: jax.Array | None = None, n: 
     t = t[feasible]
     labels = ("search speed (-)", "cruise speed (m/s)", "flight range (km)")
     scale = np.array([1.0, 1.0, 1e-3])
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    fig, axes = panels(ax, 1, 3, figsize=(14, 4.2))
     for ax, (i, j) in zip(axes, ((0, 1), (0, 2), (1, 2))):
         ax.scatter(t[:, i] * scale[i], t[:, j] * scale[j], s=3, alpha=0.3, c="0.4", label="random feasible designs")
         if front_talents is not None:
@@ -473,7 +471,4 @@ def plot_talent_space(path: str | os.PathLike, key: jax.Array | None = None, n: 
         ax.set(xlabel=labels[i], ylabel=labels[j])
     axes[0].legend(loc="upper right", fontsize=8)
     fig.suptitle(f"Talents of {len(t)} feasible random designs: more of one costs another")
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    return fig

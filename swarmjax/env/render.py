@@ -1,9 +1,9 @@
-"""Mission replay pictures: the map, each platoon's route, adversaries, suspects and the goal.
+"""Mission replays: the map, each platoon's route, adversaries, suspects and the goal.
 
 An evaluation records the orders of the episodes it is asked to (:func:`record_orders`, inside its
 own compiled loop, so a replay compiles nothing: :func:`swarmjax.study.evaluate.evaluate_entrants`),
-:func:`trajectory` turns them into each platoon's routes, and :func:`replay_png` draws them with
-matplotlib (Agg backend, no display needed).
+:func:`trajectory` turns them into each platoon's routes, :func:`plot_replay` draws the finished
+episode as a matplotlib figure and :func:`animate` writes it decision by decision as a GIF (or MP4).
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ class Trajectory:
         scenario: the scenario's arrays (numpy), routes included.
         success, time_s, reward, survival: the outcome.
         decisions: decisions taken.
+        order: the platoon each decision ordered, in time order (to replay the routes step by step).
     """
 
     routes: list
@@ -43,6 +44,7 @@ class Trajectory:
     reward: float
     survival: float
     decisions: int
+    order: tuple[int, ...]
 
 
 def _leg(route_next: np.ndarray, cls: int, start: int, slot: int, stop: int | None) -> list[int]:
@@ -91,21 +93,64 @@ def trajectory(env, scenario, orders: np.ndarray, final) -> Trajectory:
         reward=float(env.final_reward(final)),
         survival=float(env.survival(final)),
         decisions=int(final.steps),
+        order=tuple(who for who, *_rest in taken),
     )
 
 
-def replay_png(path: str | os.PathLike, city: CityMap, trajectory: Trajectory, title: str = "") -> None:
-    """Draw ``trajectory`` on ``city`` and write a PNG atomically."""
-    import matplotlib
+def plot_replay(city: CityMap, trajectory: Trajectory, title: str = "", *, ax=None):
+    """Draw ``trajectory`` on ``city``: routes by path class, adversaries, suspects, the goal and the
+    outcome. Draws on ``ax`` if given, else on a new figure; returns the figure."""
+    from swarmjax.figures import panels
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig, ax = panels(ax, figsize=(9, 8), dpi=110)
+    _draw_replay(ax, city, trajectory, title, len(trajectory.order))
+    return fig
+
+
+def animate(
+    path: str | os.PathLike, city: CityMap, trajectory: Trajectory, title: str = "", *, fps: float = 2.0
+) -> str:
+    """Write the episode as an animation, one frame per decision (its routes so far) and a last
+    frame held on the outcome: a GIF (Pillow), or an MP4 when ``path`` ends in ``.mp4`` and ffmpeg
+    is installed. Written atomically; returns the file name.
+
+    Raises:
+        SwarmjaxError: an MP4 without ffmpeg, or another suffix.
+    """
+    from matplotlib import animation
+
+    from swarmjax.errors import SwarmjaxError
+    from swarmjax.figures import new_figure
+
+    suffix = os.path.splitext(os.fspath(path))[1].lower()
+    if suffix == ".gif":
+        writer = animation.PillowWriter(fps=fps)
+    elif suffix == ".mp4" and animation.FFMpegWriter.isAvailable():
+        writer = animation.FFMpegWriter(fps=fps)
+    elif suffix == ".mp4":
+        raise SwarmjaxError(f"writing {os.fspath(path)!r} needs ffmpeg on the PATH; write a .gif instead")
+    else:
+        raise SwarmjaxError(f"an animation is a .gif or an .mp4, not {os.fspath(path)!r}")
+    fig = new_figure((9, 8), dpi=80)
+    ax = fig.add_subplot()
+    # One frame per decision, then the final picture twice as long (a GIF viewer loops it).
+    frames = [*range(len(trajectory.order) + 1), len(trajectory.order)]
+    with atomic_path(path, suffix=suffix) as tmp, writer.saving(fig, str(tmp), dpi=80):
+        for upto in frames:
+            ax.clear()
+            _draw_replay(ax, city, trajectory, title, upto)
+            writer.grab_frame()
+    return os.path.basename(os.fspath(path))
+
+
+def _draw_replay(ax, city: CityMap, trajectory: Trajectory, title: str, upto: int) -> None:
+    """The replay after its first ``upto`` recorded decisions (all of them: the finished episode)."""
+    from matplotlib import colormaps
     from matplotlib.patches import Circle
 
     xy = np.asarray(city.node_xy)
     edges = np.argwhere(np.isfinite(np.asarray(city.edge_len)) & ~np.eye(city.n_max, dtype=bool))
     sc = trajectory.scenario
-    fig, ax = plt.subplots(figsize=(9, 8), dpi=110)
     ax.plot(*np.stack([xy[edges[:, 0]], xy[edges[:, 1]]], axis=1).transpose(2, 1, 0), color="0.82", lw=1.2, zorder=1)
     bmask = np.asarray(city.bld_mask)
     ax.scatter(*np.asarray(city.bld_xy)[bmask].T, s=14, marker="s", color="0.65", zorder=2, label="buildings")
@@ -133,9 +178,12 @@ def replay_png(path: str | os.PathLike, city: CityMap, trajectory: Trajectory, t
     depot = xy[int(sc["depot"])]
     ax.scatter(*depot, s=120, marker="P", color="k", zorder=6, label="depot")
 
-    cmap_uav, cmap_ugv = plt.get_cmap("Blues"), plt.get_cmap("Greens")
+    cmap_uav, cmap_ugv = colormaps["Blues"], colormaps["Greens"]
     u = trajectory.n_uav
+    finished = upto >= len(trajectory.order)
+    legs_so_far = np.bincount(np.asarray(trajectory.order[:upto], int), minlength=len(trajectory.routes))
     for p, legs in enumerate(trajectory.routes):
+        legs = legs[: legs_so_far[p]]
         if not legs:
             continue
         is_uav = p < u
@@ -146,20 +194,20 @@ def replay_png(path: str | os.PathLike, city: CityMap, trajectory: Trajectory, t
             ls = {0: "-", 1: "-.", 2: ":"}[cls]
             label = f"{'UAV' if is_uav else 'UGV'} {p if is_uav else p - u}" if i == 0 else None
             ax.plot(*pts.T, color=color, lw=2.4, ls=ls, zorder=4, label=label)
-        if trajectory.dead[p]:
+        if finished and trajectory.dead[p]:
             ax.scatter(*(xy[legs[-1][1][-1]] + offset), marker="x", color="k", s=80, zorder=7)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     outcome = "rescued" if trajectory.success else "failed"
-    sub = (
-        f"{outcome} at {trajectory.time_s:.0f} s, reward {trajectory.reward:.2f}, survival "
-        f"{trajectory.survival:.0%}, {trajectory.decisions} decisions\nline style = path class "
-        f"({', '.join(f'{s} {n}' for s, n in zip(('solid', 'dash-dot', 'dotted'), PATH_CLASSES))}); x = lost platoon"
-    )
+    if finished:
+        status = (
+            f"{outcome} at {trajectory.time_s:.0f} s, reward {trajectory.reward:.2f}, survival "
+            f"{trajectory.survival:.0%}, {trajectory.decisions} decisions"
+        )
+    else:
+        status = f"decision {upto} of {trajectory.decisions}"
+    styles = ", ".join(f"{s} {n}" for s, n in zip(("solid", "dash-dot", "dotted"), PATH_CLASSES))
+    sub = f"{status}\nline style = path class ({styles}); x = lost platoon"
     ax.set_title(f"{title}\n{sub}" if title else sub, fontsize=9)
     ax.legend(loc="upper left", fontsize=7, framealpha=0.85, ncol=2)
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp)
-    plt.close(fig)

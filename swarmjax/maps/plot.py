@@ -36,23 +36,16 @@ def draw_map(ax, city: CityMap, info: MapInfo | None = None, *, label_buildings:
     return sc
 
 
-def save_map_png(path, city: CityMap, info: MapInfo) -> None:
-    """Write a readable picture of the map (title, counts, attribution) to ``path`` atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from swarmjax.io import atomic_path
+def plot_map(city: CityMap, info: MapInfo, *, ax=None):
+    """A readable picture of the map (title, counts, attribution) on ``ax`` if given, else on a new
+    figure; returns the figure."""
+    from swarmjax.figures import panels
 
     w, h = (float(v) for v in np.asarray(city.extent))
-    fig, ax = plt.subplots(figsize=(7, 7 * min(1.6, max(0.6, h / w))))
+    fig, ax = panels(ax, figsize=(7, 7 * min(1.6, max(0.6, h / w))))
     sc = draw_map(ax, city, info)
     fig.colorbar(sc, ax=ax, shrink=0.6, label="floors")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(f"{info.name}: {city.n_nodes} street nodes, {city.n_buildings} buildings")
     fig.text(0.01, 0.005, info.attribution, fontsize=6, alpha=0.8)
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=130, format="png")
-    plt.close(fig)
+    return fig

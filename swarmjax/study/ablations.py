@@ -156,21 +156,21 @@ def _stage_transfer(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
     return run
 
 
-def plot_ablations(path: Path, rows: dict[str, dict]) -> str:
+def plot_ablations(rows: dict[str, dict], *, ax=None):
     """Bar chart of test success rate per variant / transfer test with the 95 % intervals."""
-    from swarmjax.study.report import interval_errors, pyplot, save_figure
+    from swarmjax.figures import panels
+    from swarmjax.study.report import interval_errors
 
-    plt = pyplot()
     names = list(rows)
     rates = np.array([rows[n]["success_rate"] for n in names])
-    fig, ax = plt.subplots(figsize=(1.3 * len(names) + 2, 3.6))
+    fig, ax = panels(ax, figsize=(1.3 * len(names) + 2, 3.6))
     errors = interval_errors([rows[n] for n in names])
     ax.bar(range(len(names)), rates, yerr=errors, capsize=4, color="tab:blue", alpha=0.8)
     ax.set_xticks(range(len(names)), [n.replace("_", "\n") for n in names], fontsize=8)
     ax.set_ylim(0, 1)
     ax.set_ylabel("test success rate")
     ax.set_title("ablations (test bank) and transfer of the co-design policy")
-    return save_figure(fig, path)
+    return fig
 
 
 def _stage_report(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
@@ -196,7 +196,10 @@ def _stage_report(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
                 f"| {name} | {r['success_rate']:.3f}{ci} | {r['reward_mean']:.3f} | {r['survival_rate']:.3f} |"
             )
         (root / "ablations.md").write_text("\n".join(lines) + "\n")
-        return {"figure": plot_ablations(root / "fig_ablations.png", rows), "table": "ablations.md"}
+        from swarmjax.figures import save_png
+
+        figure = save_png(plot_ablations(rows), root / "fig_ablations.png", dpi=120)
+        return {"figure": figure, "table": "ablations.md"}
 
     return run
 

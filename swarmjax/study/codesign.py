@@ -161,7 +161,8 @@ def _stage_finalize(cfg: StudyConfig, folder: Path, results: dict) -> dict:
 def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     from swarmjax.env import EnvConfig, SwarmEnv
     from swarmjax.env.baselines import greedy_policy, random_policy
-    from swarmjax.env.render import replay_png
+    from swarmjax.env.render import plot_replay
+    from swarmjax.figures import save_png
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import outside_ranges, scenario_bank
     from swarmjax.study.evaluate import Entrant, evaluate_entrants
@@ -190,7 +191,7 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
         path = folder.parent / f"fig_replay_{name}.png"
         outcome = "rescued" if trajectory.success else "failed"
         title = f"{name}: test scenario {hardest} ({outcome}, {trajectory.time_s:.0f} s)"
-        replay_png(path, city, trajectory, title=title)
+        save_png(plot_replay(city, trajectory, title=title), path)
         written[name] = path.name
         out[name] = run_result(out[name], entrant, chosen)
     for name in entrants:

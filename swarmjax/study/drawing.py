@@ -57,16 +57,12 @@ def draw_quadcopter(ax, design: Mapping[str, float], *, title: str = "", color: 
     ax.set_title(f"{title}\n{label}" if title else label, fontsize=8)
 
 
-def save_quadcopter_comparison(path, designs: Mapping[str, Mapping[str, float]]) -> None:
-    """Draw several designs side by side on a shared scale and write a PNG atomically."""
-    import matplotlib
+def plot_quadcopters(designs: Mapping[str, Mapping[str, float]], *, ax=None):
+    """Several designs side by side on a shared scale, on ``ax`` (one axis per design) if given, else
+    on a new figure; returns the figure."""
+    from swarmjax.figures import panels
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from swarmjax.io import atomic_path
-
-    fig, axes = plt.subplots(1, len(designs), figsize=(4.2 * len(designs), 4.6), squeeze=False)
+    fig, axes = panels(ax, 1, len(designs), figsize=(4.2 * len(designs), 4.6), squeeze=False)
     colors = ("tab:green", "tab:orange", "tab:blue", "tab:red")
     limit = 0.0
     for ax, (name, design), color in zip(axes[0], designs.items(), colors):
@@ -75,7 +71,4 @@ def save_quadcopter_comparison(path, designs: Mapping[str, Mapping[str, float]])
     for ax in axes[0]:
         ax.set_xlim(-limit, limit)
         ax.set_ylim(-limit, limit)
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=130, format="png")
-    plt.close(fig)
+    return fig

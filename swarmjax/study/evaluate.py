@@ -200,7 +200,8 @@ def evaluate_entrants(
 
     ``replay`` (``{name: (seed, episode)}``) records those episodes on the way; the named results
     then hold their :class:`~swarmjax.env.render.Trajectory` under ``"replay"`` (for
-    :func:`~swarmjax.env.render.replay_png`; not JSON). Recording costs no extra compilation.
+    :func:`~swarmjax.env.render.plot_replay` and :func:`~swarmjax.env.render.animate`; not JSON).
+    Recording costs no extra compilation.
     """
     seeds = {name: e.seeds for name, e in entrants.items()}
     if episodes < 1 or min(seeds.values(), default=0) < 1:

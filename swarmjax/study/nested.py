@@ -498,6 +498,7 @@ def _stage_search(cfg: NestedConfig, folder: Path, results: dict, *, log, progre
 def _write_run(folder: Path, cfg: NestedConfig, result: PopulationResult, seed: int, seeds: int) -> None:
     """The final training as an ordinary run directory (``swarmjax evaluate`` reads it)."""
     from swarmjax.train.checkpoint import CheckpointStore
+    from swarmjax.figures import save_png
     from swarmjax.train.curves import plot_curves
     from swarmjax.train.progress import MetricsLog, metric_rows
     from swarmjax.train.run import _map_record
@@ -524,7 +525,7 @@ def _write_run(folder: Path, cfg: NestedConfig, result: PopulationResult, seed: 
     chosen = {**per_seed[0], "mode": "fixed", "seed": best_seed(rows, seeds), "per_seed": per_seed}
     write_json(folder / "talents.json", chosen)
     title = f"best nested design: {config.num_updates * config.batch_size:,} steps per seed"
-    plot_curves(rows, folder / "curves.png", title=title)
+    save_png(plot_curves(rows, title=title), folder / "curves.png", dpi=110)
 
 
 def _stage_final(cfg: NestedConfig, folder: Path, results: dict, *, log, progress: bool) -> dict:

@@ -12,16 +12,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from swarmjax.io import write_json, write_text
+from swarmjax.figures import panels, save_png
 from swarmjax.study import paper
 from swarmjax.study.report import (
     duration_text,
     fmt,
     interval_errors,
     interval_percent,
-    pyplot,
+    finish_talent_plane,
     result_cells,
-    save_figure,
-    save_talent_plane,
     talent_plane,
 )
 
@@ -144,13 +143,13 @@ def write_report(root: Path, cfg: NestedConfig, results: dict[str, Any], *, wall
         }
     nested = results["evaluate"]["nested"]
     figures = {
-        "fitness": plot_fitness(root / "fig_fitness.png", history),
-        "designs": plot_designs(root / "fig_designs.png", history, results["search"]["best"]),
-        "throughput": plot_throughput(root / "fig_throughput.png", results["throughput"]["rows"]),
+        "fitness": save_png(plot_fitness(history), root / "fig_fitness.png", dpi=120),
+        "designs": save_png(plot_designs(history, results["search"]["best"]), root / "fig_designs.png", dpi=120),
+        "throughput": save_png(plot_throughput(results["throughput"]["rows"]), root / "fig_throughput.png", dpi=120),
         "training_final": "final/curves.png",
     }
     if comparison:
-        figures["compare"] = plot_compare(root / "fig_compare.png", nested, comparison)
+        figures["compare"] = save_png(plot_compare(nested, comparison), root / "fig_compare.png", dpi=120)
     stage_s = {k: float(results[k]["seconds"]) for k in results}
     search = results["search"]
     report = {
@@ -183,10 +182,9 @@ def write_report(root: Path, cfg: NestedConfig, results: dict[str, Any], *, wall
     return report
 
 
-def plot_fitness(path: Path, history: list[dict]) -> str:
+def plot_fitness(history: list[dict], *, ax=None):
     """Training-bank success rate and reward of every trained design per generation, best line on top."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    fig, axes = panels(ax, 1, 2, figsize=(10, 3.6))
     for ax, key, label in ((axes[0], "success_rate", "success rate"), (axes[1], "reward_mean", "reward")):
         best = []
         for h in history:
@@ -200,16 +198,15 @@ def plot_fitness(path: Path, history: list[dict]) -> str:
         ax.set_ylabel(f"training-bank {label}")
         ax.legend(fontsize=8)
     fig.suptitle("Nested search: fitness of every trained design")
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_designs(path: Path, history: list[dict], best: dict) -> str:
+def plot_designs(history: list[dict], best: dict, *, ax=None):
     """Talents of every evaluated design in the search-cruise plane, coloured by training-bank
     success, over the talent Pareto's Q05-Q95 cruise band; infeasible designs as crosses."""
     from swarmjax.design.pareto import default_pareto
 
-    fig, ax = talent_plane(default_pareto(), "talent Pareto: Q05-Q95 cruise band")
+    fig, ax = talent_plane(default_pareto(), "talent Pareto: Q05-Q95 cruise band", ax)
     t = np.asarray([x for h in history for x in h["talents"]])
     ok = np.asarray([x for h in history for x in h["feasible"]])
     success = np.asarray([np.nan if v is None else v for h in history for v in h["success_rate"]], float)
@@ -219,13 +216,12 @@ def plot_designs(path: Path, history: list[dict], best: dict) -> str:
     bt = best["talents"]
     ax.scatter([bt["search_speed"]], [bt["cruise_speed_mps"]], marker="*", s=320, color="tab:red", edgecolors="k",
                zorder=5, label=f"best: {bt['range_m'] / 1000:.1f} km")  # fmt: skip
-    return save_talent_plane(fig, ax, sc, "training-bank success rate", "Designs the nested search trained", path)
+    return finish_talent_plane(fig, ax, sc, "training-bank success rate", "Designs the nested search trained")
 
 
-def plot_throughput(path: Path, rows: list[dict]) -> str:
+def plot_throughput(rows: list[dict], *, ax=None):
     """Decisions per second (all lanes) and designs trained per hour against the designs in one ``vmap``."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    fig, axes = panels(ax, 1, 2, figsize=(9, 3.6))
     p = [r["population"] for r in rows]
     for ax, key, label, color in (
         (axes[0], "steps_per_s", "decisions per second (all lanes)", "tab:blue"),
@@ -238,19 +234,17 @@ def plot_throughput(path: Path, rows: list[dict]) -> str:
         ax.set_ylabel(label)
         ax.set_ylim(bottom=0)
     fig.suptitle("Population training throughput")
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_compare(path: Path, nested: dict, comparison: dict) -> str:
+def plot_compare(nested: dict, comparison: dict, *, ax=None):
     """Test success rate with 95 % intervals: nested vs co-design (and fixed) at each budget, with the
     random and greedy baselines as lines."""
-    plt = pyplot()
     entries = [("nested", nested, "tab:red")]
     for name, c in comparison.items():
         entries.append((f"co-design\n({name})", c["codesign"], "tab:green"))
         entries.append((f"fixed\n({name})", c["fixed"], "tab:orange"))
-    fig, ax = plt.subplots(figsize=(1.6 * len(entries) + 1, 3.8))
+    fig, ax = panels(ax, figsize=(1.6 * len(entries) + 1, 3.8))
     heights = [e["success_rate"] for _, e, _ in entries]
     errors = interval_errors([e for _, e, _ in entries])
     ax.bar([n for n, _, _ in entries], heights, yerr=errors, capsize=4, color=[c for _, _, c in entries])
@@ -260,8 +254,7 @@ def plot_compare(path: Path, nested: dict, comparison: dict) -> str:
     ax.legend(fontsize=8, loc="lower right")
     ax.set_ylabel("test success rate")
     ax.set_title("Test bank, 95 % intervals over training seeds")
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
 
 
 def _markdown(r: dict, history: list[dict]) -> str:

@@ -11,7 +11,8 @@ from typing import Any
 import numpy as np
 
 from swarmjax.env.types import TALENT_NAMES
-from swarmjax.io import atomic_path, write_json, write_text
+from swarmjax.figures import panels, save_png
+from swarmjax.io import write_json, write_text
 from swarmjax.study import paper
 
 #: Test metrics drawn in the results figure (paper Fig. 9): key, label.
@@ -24,31 +25,14 @@ TEST_PANELS = (
 POLICY_COLORS = {"codesign": "tab:green", "fixed": "tab:orange", "greedy": "tab:blue", "random": "0.6"}
 
 
-def pyplot():
-    """``matplotlib.pyplot`` on the file-only Agg backend (reports never open windows)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save_figure(fig, path: Path) -> str:
-    """Write ``fig`` to ``path`` atomically, close it, return the file name (for report links)."""
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    pyplot().close(fig)
-    return path.name
-
-
-def talent_plane(model, band_label: str):
-    """``(fig, ax)``: the search-cruise plane with a Pareto model's Q05-Q95 cruise band drawn."""
+def talent_plane(model, band_label: str, ax=None):
+    """``(fig, ax)``: the search-cruise plane (on ``ax`` if given) with a Pareto model's Q05-Q95
+    cruise band drawn."""
     import jax.numpy as jnp
 
     from swarmjax.design.pareto import cruise_band, talent_bounds
 
-    fig, ax = pyplot().subplots(figsize=(7, 5))
+    fig, ax = panels(ax, figsize=(7, 5))
     lo, hi = (np.asarray(a) for a in talent_bounds(model))
     s = np.linspace(lo[0], hi[0], 200)
     q05, q95 = (np.asarray(a) for a in cruise_band(model, jnp.asarray(s, jnp.float32)))
@@ -58,32 +42,30 @@ def talent_plane(model, band_label: str):
     return fig, ax
 
 
-def save_talent_plane(fig, ax, colored, color_label: str, title: str, path: Path) -> str:
-    """Axis labels, legend, a colour bar for the ``colored`` scatter, and the file."""
+def finish_talent_plane(fig, ax, colored, color_label: str, title: str):
+    """Axis labels, legend and a colour bar for the ``colored`` scatter; returns ``fig``."""
     fig.colorbar(colored, ax=ax, label=color_label)
     ax.set_xlabel("search speed [0-1]")
     ax.set_ylabel("cruise speed [m/s]")
     ax.legend(fontsize=8)
     ax.set_title(title)
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_pareto_designs(path: Path, model, front: np.ndarray, designs: dict[str, np.ndarray]) -> str:
+def plot_pareto_designs(model, front: np.ndarray, designs: dict[str, np.ndarray], *, ax=None):
     """The talent front in the search-cruise plane, coloured by range, with the Q05/Q95 bounds of
     cruise speed and the studied designs marked (paper Fig. 7)."""
-    fig, ax = talent_plane(model, "Q05-Q95 of cruise speed")
+    fig, ax = talent_plane(model, "Q05-Q95 of cruise speed", ax)
     sc = ax.scatter(front[:, 0], front[:, 1], c=front[:, 2] / 1000, cmap="viridis", s=14, label="Pareto points")
     for name, t in designs.items():
         ax.scatter([t[0]], [t[1]], marker="*", s=320, c=POLICY_COLORS.get(name, "k"), edgecolors="k", zorder=5,
                    label=f"{name}: {t[2] / 1000:.2f} km")
-    return save_talent_plane(fig, ax, sc, "flight range [km]", "Talent Pareto front and the two designs", path)
+    return finish_talent_plane(fig, ax, sc, "flight range [km]", "Talent Pareto front and the two designs")
 
 
-def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
+def plot_test_results(evaluations: dict[str, dict], *, ax=None):
     """Bars with 95 % intervals over seeds for each policy and metric (paper Fig. 9)."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, len(TEST_PANELS), figsize=(14, 3.6))
+    fig, axes = panels(ax, 1, len(TEST_PANELS), figsize=(14, 3.6))
     names = [n for n in ("codesign", "fixed", "greedy", "random") if n in evaluations]
     for ax, (key, label) in zip(axes, TEST_PANELS):
         values = [evaluations[n].get(key) for n in names]
@@ -95,8 +77,7 @@ def plot_test_results(path: Path, evaluations: dict[str, dict]) -> str:
     with_intervals = any(low is not None for e in evaluations.values() for low, _ in e["ci95"].values())
     note = "95 % intervals over seeds" if with_intervals else "one seed: no intervals"
     fig.suptitle(f"Test bank: 40 handcrafted scenarios ({note})")
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
 
 
 #: Per-scenario success gap between two policies that counts as a scenario deciding between them.
@@ -124,13 +105,12 @@ def scenario_split(evaluations: dict[str, dict], outside_training: list[int] | N
     }
 
 
-def plot_test_scenarios(path: Path, evaluations: dict[str, dict], outside_training: list[int] = ()) -> str:
+def plot_test_scenarios(evaluations: dict[str, dict], outside_training: list[int] = (), *, ax=None):
     """Success rate of each policy on each test scenario, as one row of cells per policy; the
     scenarios outside the training distribution are labelled with a ``*``."""
-    plt = pyplot()
     names = [n for n in ("codesign", "fixed", "greedy", "random") if n in evaluations]
     rates = np.asarray([evaluations[n]["per_scenario_success"] for n in names], float)
-    fig, ax = plt.subplots(figsize=(12, 0.5 * len(names) + 1.4))
+    fig, ax = panels(ax, figsize=(12, 0.5 * len(names) + 1.4))
     image = ax.imshow(rates, cmap="RdYlGn", vmin=0.0, vmax=1.0, aspect="auto")
     ax.set_yticks(range(len(names)), names)
     ax.set_xticks(range(rates.shape[1]), [f"{i}*" if i in outside_training else str(i) for i in range(rates.shape[1])])
@@ -139,14 +119,12 @@ def plot_test_scenarios(path: Path, evaluations: dict[str, dict], outside_traini
     ax.set_xlabel(f"test scenario{marked}")
     fig.colorbar(image, ax=ax, label="success rate", fraction=0.02)
     ax.set_title("Success per test scenario (all seeds' episodes of each scenario pooled)")
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_mdpso(path: Path, finalize: dict[str, dict]) -> str:
+def plot_mdpso(finalize: dict[str, dict], *, ax=None):
     """Best talent error per MDPSO iteration for each design (paper Fig. 6)."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = panels(ax, figsize=(6, 4))
     for name, res in finalize.items():
         h = np.asarray(res["history"], float)
         drawn = np.where(np.isfinite(h), h, np.nan)  # an infinite error is a gap, not an axis limit
@@ -156,8 +134,7 @@ def plot_mdpso(path: Path, finalize: dict[str, dict]) -> str:
     ax.set_ylabel("best normalised talent error")
     ax.legend()
     ax.set_title("Morphology finalisation")
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
 
 
 def fmt(v, digits=2) -> str:
@@ -279,7 +256,7 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     """Write ``report.json``, ``report.md`` and the figures into ``root``; returns the summary."""
     from swarmjax.bench.common import device_info
     from swarmjax.design.pareto import load_pareto
-    from swarmjax.study.drawing import save_quadcopter_comparison
+    from swarmjax.study.drawing import plot_quadcopters
 
     root = Path(root)
     # Stage summaries also carry their "seconds"; keep only the per-policy entries.
@@ -288,11 +265,12 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     model = load_pareto(results["pareto"]["model"])
     learned = np.array([results["train_codesign"]["talents"][k] for k in TALENT_NAMES])
     fixed = np.array([results["train_fixed"]["talents"][k] for k in TALENT_NAMES])
+    front = np.asarray(results["pareto"]["front_talents"])
+    pareto_fig = plot_pareto_designs(model, front, {"codesign": learned, "fixed": fixed})
     figures = {
-        "pareto": plot_pareto_designs(root / "fig_pareto.png", model, np.asarray(results["pareto"]["front_talents"]),
-                                      {"codesign": learned, "fixed": fixed}),
-        "test_results": plot_test_results(root / "fig_test_results.png", ev),
-        "mdpso": plot_mdpso(root / "fig_mdpso.png", fin),
+        "pareto": save_png(pareto_fig, root / "fig_pareto.png", dpi=120),
+        "test_results": save_png(plot_test_results(ev), root / "fig_test_results.png", dpi=120),
+        "mdpso": save_png(plot_mdpso(fin), root / "fig_mdpso.png", dpi=120),
         "training_codesign": "train_codesign/curves.png",
         "training_fixed": "train_fixed/curves.png",
     }
@@ -300,10 +278,10 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     by_scenario = all("per_scenario_success" in e for e in ev.values())
     outside = results["evaluate"].get("outside_training_ranges")
     if by_scenario:
-        figures["test_scenarios"] = plot_test_scenarios(root / "fig_test_scenarios.png", ev, outside or ())
-    save_quadcopter_comparison(root / "fig_quadcopters.png", {"co-design": fin["codesign"]["design"],
-                                                              "fixed design": fin["fixed"]["design"]})
-    figures["quadcopters"] = "fig_quadcopters.png"
+        figures["test_scenarios"] = save_png(plot_test_scenarios(ev, outside or ()), root / "fig_test_scenarios.png",
+                                             dpi=120)
+    designs = {"co-design": fin["codesign"]["design"], "fixed design": fin["fixed"]["design"]}
+    figures["quadcopters"] = save_png(plot_quadcopters(designs), root / "fig_quadcopters.png", dpi=130)
     replays = results["evaluate"].get("replays", {})
     figures.update({f"replay_{k}": replays[k] for k in ("codesign", "fixed") if k in replays})
 

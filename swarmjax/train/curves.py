@@ -3,12 +3,9 @@ over episodes, one line per seed, from a run's ``metrics.jsonl`` rows."""
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import numpy as np
-
-from swarmjax.io import atomic_path
 
 PANELS = (
     ("episode_range_m", "range_m", "flight range (m)"),
@@ -18,18 +15,16 @@ PANELS = (
 )
 
 
-def plot_curves(rows: list[dict[str, Any]], path: str | os.PathLike, title: str = "") -> None:
-    """Draw the four panels to ``path`` (PNG), atomically.
+def plot_curves(rows: list[dict[str, Any]], title: str = "", *, ax=None):
+    """Draw the four panels on ``ax`` (four axes, row by row) if given, else on a new figure;
+    returns the figure.
 
     Solid lines: the mean over the episodes that ended in each update (sampled talents, reward);
     dashed lines: the talent head's deterministic talents.
     """
-    import matplotlib
+    from swarmjax.figures import panels
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    fig, axes = panels(ax, 2, 2, figsize=(10, 7), sharex=True)
     for seed in sorted({r["seed"] for r in rows}):
         seed_rows = sorted((r for r in rows if r["seed"] == seed), key=lambda r: r["update"])
         episodes = np.cumsum([r["episodes"] for r in seed_rows])
@@ -43,7 +38,4 @@ def plot_curves(rows: list[dict[str, Any]], path: str | os.PathLike, title: str 
     axes.flat[0].legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    return fig

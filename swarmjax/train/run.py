@@ -33,6 +33,7 @@ from swarmjax.devices import divisor_at_most, use_devices
 from swarmjax.env import AutoResetWrapper, EnvConfig
 from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
+from swarmjax.figures import save_png
 from swarmjax.io import write_json
 from swarmjax.train.checkpoint import CheckpointStore
 from swarmjax.policy.talent import Decoder
@@ -352,7 +353,7 @@ def _finish(run: Path, trainer: Trainer, state: TrainState, seeds: int, config: 
     )
     write_json(run / "talents.json", result)
     title = f"{config.mode}: {config.num_updates * config.batch_size:,} steps per seed"
-    plot_curves(rows, run / "curves.png", title=title)
+    save_png(plot_curves(rows, title=title), run / "curves.png", dpi=110)
     if jax.process_count() > 1:
         multihost_utils.sync_global_devices("talents.json written")
     return result
