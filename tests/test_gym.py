@@ -1,35 +1,83 @@
-"""The Gymnasium adapter passes gymnasium's own environment checker and plays whole episodes."""
+"""The Gymnasium adapters: registered, gymnasium's own environment checker passes, whole episodes
+play, seeding follows Gymnasium, and the vector env matches the single env step for step."""
 
+import gymnasium as gym
+import jax
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 from swarmjax.env import EnvConfig
-from swarmjax.env.gym import SwarmGymEnv
+from swarmjax.env.gym import ENV_ID, SwarmGymEnv, SwarmVectorEnv
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import sample_bank
 from swarmjax.scenario.generator import BankGenerator, ScenarioRanges
 
 
 @pytest.fixture(scope="module")
-def gym_env():
+def setup():
     city, _ = procedural_city(2)
     config = EnvConfig()
-    return SwarmGymEnv(city, config, BankGenerator(sample_bank(city, config, ScenarioRanges(), 4, seed=3)))
+    generator = BankGenerator(sample_bank(city, config, ScenarioRanges(), 4, seed=3))
+    return {"city": city, "config": config, "generator": generator}
+
+
+@pytest.fixture(scope="module")
+def gym_env(setup):
+    return gym.make(ENV_ID, **setup)
 
 
 def test_check_env_passes(gym_env):
-    check_env(gym_env, skip_render_check=True)
+    check_env(gym_env.unwrapped, skip_render_check=True)
 
 
 def test_masked_random_episode_terminates(gym_env):
     obs, _ = gym_env.reset(seed=4)
     rng = np.random.default_rng(0)
     for _ in range(500):
-        valid = np.flatnonzero(gym_env.action_masks())
+        valid = np.flatnonzero(gym_env.unwrapped.action_masks())
         obs, reward, terminated, truncated, info = gym_env.step(int(rng.choice(valid)))
         assert gym_env.observation_space.contains(obs)
         if terminated:
             break
     assert terminated and not truncated
     assert set(info) >= {"success", "survival", "time_s", "return"} and reward == info["return"]
+
+
+def test_a_seed_repeats_and_no_seed_draws_fresh_entropy(setup):
+    def first_key(seed):
+        env = SwarmGymEnv(**setup)
+        env.reset(seed=seed)
+        return np.asarray(jax.random.key_data(env._key))
+
+    np.testing.assert_array_equal(first_key(7), first_key(7))
+    assert not np.array_equal(first_key(None), first_key(None))
+
+
+def test_vector_env_matches_the_single_env_step_for_step(setup, gym_env):
+    vec = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", **setup)
+    assert isinstance(vec.unwrapped, SwarmVectorEnv) and vec.observation_space.contains(vec.reset(seed=5)[0])
+    obs, _ = vec.reset(seed=5)
+    steps, autoreset = [(obs, None, None, np.zeros(2, bool))], np.zeros(2, bool)
+    ended = np.zeros(2, int)
+    while ended.min() < 2 and len(steps) < 400:  # two episodes each, so an autoreset step in between
+        actions = np.argmax(vec.unwrapped.action_masks(), axis=-1)
+        obs, reward, terminated, truncated, info = vec.step(actions)
+        steps.append((obs, actions, (reward, terminated), autoreset))
+        autoreset = terminated
+        ended += terminated
+        assert not truncated.any() and (not terminated.any() or (info["_success"] == terminated).all())
+    assert ended.min() >= 2
+    single = gym_env.unwrapped
+    for i in range(2):
+        for t, (vec_obs, actions, outcome, was_reset) in enumerate(steps):
+            if t == 0 or was_reset[i]:
+                obs, _ = single.reset(seed=5 + i) if t == 0 else single.reset()
+                mine = (0.0, False)
+            else:
+                obs, reward, terminated, _, _ = single.step(actions[i])
+                mine = (reward, terminated)
+            if outcome is not None:
+                assert np.isclose(outcome[0][i], mine[0], atol=1e-5) and outcome[1][i] == mine[1], (i, t)
+            for name, x in obs.items():
+                np.testing.assert_allclose(vec_obs[name][i], x, rtol=1e-5, atol=1e-5, err_msg=f"{name} {i} {t}")
