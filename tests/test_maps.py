@@ -13,7 +13,15 @@ import pytest
 from swarmjax.errors import SwarmjaxError
 from swarmjax.maps import default_map, load_map, save_map
 from swarmjax.maps.citymap import to_numpy
-from swarmjax.maps.osm import ImportOptions, import_file, split_at_missing
+from swarmjax.maps.osm import (
+    ImportOptions,
+    import_bbox,
+    import_file,
+    keeps_way,
+    network_filter,
+    parse_filter,
+    split_at_missing,
+)
 from swarmjax.maps.procedural import procedural_city
 
 pytest.importorskip("osmnx")
@@ -29,8 +37,10 @@ def grid_osm_xml(
     components: int = 1,
     missing_node_way: bool = True,
     buildings: bool = True,
+    highways: tuple[str, str] = ("residential", "tertiary"),
 ) -> str:
-    """A small OSM XML city: ``components`` separate street grids, buildings in the blocks.
+    """A small OSM XML city: ``components`` separate street grids (rows and columns of the two
+    ``highways`` kinds), buildings in the blocks.
 
     It also holds a footway (not a street), a street through a node absent from the file (must be
     split, not fatal) and a building with an absent node (must be dropped).
@@ -55,9 +65,9 @@ def grid_osm_xml(
         lon_off = LON0 + c * (cols + 3) * STEP_DEG * 2
         ids = [[node(LAT0 + r * STEP_DEG, lon_off + k * STEP_DEG * 2) for k in range(cols)] for r in range(rows)]
         for r in range(rows):
-            way([ids[r][k] for k in range(cols)], {"highway": "residential", "name": f"Row {r}"})
+            way([ids[r][k] for k in range(cols)], {"highway": highways[0], "name": f"Row {r}"})
         for k in range(cols):
-            way([ids[r][k] for r in range(rows)], {"highway": "tertiary"})
+            way([ids[r][k] for r in range(rows)], {"highway": highways[1]})
         if c == 0:
             way([ids[0][0], ids[1][1]], {"highway": "footway"})
             if missing_node_way:
@@ -256,3 +266,53 @@ def test_embedded_maps_by_name():
     assert "OpenStreetMap" in info.attribution
     with pytest.raises(SwarmjaxError, match="does not exist"):
         open_map("atlantis")
+
+
+def test_a_campus_of_footways_and_service_roads_imports_with_network_all(tmp_path, capsys):
+    """Footways between the blocks, service roads that alone do not connect: the default network
+    falls apart and says which flag helps; ``--network all`` imports the campus."""
+    from swarmjax.cli import main
+
+    path = tmp_path / "campus.osm"
+    path.write_text(grid_osm_xml(missing_node_way=False, highways=("footway", "service")))
+    args = ["map", "import", "--osm", str(path), "--consolidate", "0", "--min-buildings", "5"]
+    assert main([*args, "--out", str(tmp_path / "streets.npz")]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and "falls apart" in error[0] and "--network all" in error[0]
+    assert main([*args, "--network", "drive", "--out", str(tmp_path / "drive.npz")]) == 2
+    assert "no streets of the 'drive' network" in capsys.readouterr().err
+    assert main([*args, "--network", "all", "--out", str(tmp_path / "all.npz")]) == 0
+    city, _ = load_map(tmp_path / "all.npz")
+    assert_consistent(city)
+    # The street test's grid, and the corner its diagonal footway (a street here) keeps.
+    assert city.n_nodes == 16 + 1 and city.n_buildings == 12
+    assert main([*args, "--network", "walk", "--out", str(tmp_path / "walk.npz")]) == 2
+    assert "unknown street network 'walk'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "network, kept, dropped",
+    [
+        ("streets", [{"highway": "service"}, {"highway": "pedestrian"}],
+         [{"highway": "footway"}, {"highway": "service", "area": "yes"}]),
+        ("drive", [{"highway": "residential"}],
+         [{"highway": "service"}, {"highway": "residential", "access": "private"}, {"building": "yes"}]),
+        ("drive_service", [{"highway": "service"}], [{"highway": "service", "service": "parking_aisle"}]),
+        ("all", [{"highway": "footway"}, {"highway": "path"}], [{"highway": "proposed"}]),
+    ],
+)  # fmt: skip
+def test_offline_imports_apply_the_filter_online_imports_send(network, kept, dropped, monkeypatch):
+    import osmnx
+
+    clauses = parse_filter(network_filter(network))
+    assert all(keeps_way(clauses, tags) for tags in kept) and not any(keeps_way(clauses, t) for t in dropped)
+    sent = {}
+
+    def overpass(bbox, **kwargs):
+        sent.update(kwargs)
+        raise ConnectionError("offline")
+
+    monkeypatch.setattr(osmnx, "graph_from_bbox", overpass)
+    with pytest.raises(SwarmjaxError, match="could not download"):
+        import_bbox((60.18, 60.17, 24.95, 24.94), ImportOptions(network=network))
+    assert sent["custom_filter"] == network_filter(network)

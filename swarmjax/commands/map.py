@@ -21,6 +21,10 @@ def register(sub) -> None:
     imp.add_argument("--crop", metavar="N,S,E,W", help="crop a local file to this bounding box")
     imp.add_argument("--consolidate", type=float, default=12.0, metavar="M",
                      help="merge intersections closer than M metres (0 keeps all; default 12)")
+    imp.add_argument("--network", default="streets", metavar="NETWORK",
+                     help="which ways are streets, the same online and offline: streets (default: drivable roads, "
+                     "service roads and pedestrian streets), or osmnx's drive, drive_service, all (footways and "
+                     "paths too, e.g. a campus)")
     imp.add_argument("--oneway", action="store_true",
                      help="respect one-way streets (default: rescue robots drive both ways)")
     imp.add_argument("--min-buildings", type=int, default=10, help="fail below this many buildings (default 10)")
@@ -56,6 +60,7 @@ def _import(args: argparse.Namespace) -> int:
     opts = ImportOptions(
         bbox=parse_bbox(args.crop) if args.crop else None,
         consolidate_m=args.consolidate,
+        network=args.network,
         oneway=args.oneway,
         min_buildings=args.min_buildings,
         n_max=args.n_max,

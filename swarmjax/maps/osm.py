@@ -2,7 +2,10 @@
 
 Offline import reads ``.osm`` XML or ``.osm.pbf`` with pyosmium, keeps the street ways and the
 buildings, and hands osmnx two small OSM XML files (osmnx 2.x reads XML but not PBF, and applies no
-network filter to XML). Two repairs happen on the way:
+network filter to XML). Which ways are streets is one Overpass filter (:data:`NETWORKS`): online
+imports send it to Overpass as osmnx's ``custom_filter``, offline imports apply the same filter to
+each way's tags (:func:`keeps_way`), so an area imports the same either way. Two repairs happen on
+the way:
 
 * a way that refers to nodes missing from the file (PBF extracts are clipped at their border, and
   cropping to a bounding box clips the same way) is split at the missing nodes, keeping every run
@@ -13,6 +16,10 @@ Then osmnx builds and simplifies the street graph, projects it to UTM, optionall
 intersections of dual carriageways, and swarmjax keeps the largest strongly connected component and
 compiles it with :func:`swarmjax.maps.compile.compile_city`.
 
+UAVs and UGVs share that one graph: the simulator routes every platoon, and computes each
+scenario's three path classes, on it (the paper's UAVs fly along the streets). Where UGVs can use
+footways and paths (a campus), ``network="all"`` gives both kinds of platoon those ways.
+
 Needs the ``osm`` extra (``pip install swarmjax[osm]``); loading a compiled map does not.
 """
 
@@ -20,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tempfile
 import warnings
 from pathlib import Path
@@ -32,16 +40,54 @@ from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.citymap import ATTRIBUTION_OSM, CityMap, MapInfo
 from swarmjax.maps.compile import Building, compile_city
 
-#: ``highway=*`` values kept as streets: what a car or a ground robot can drive on. Footways,
-#: cycleways, steps and paths are left out: they multiply the node count (memory is O(N^2))
-#: without adding routes a platoon would take.
-STREET_HIGHWAYS = frozenset(
-    {
-        "motorway", "motorway_link", "trunk", "trunk_link", "primary", "primary_link",
-        "secondary", "secondary_link", "tertiary", "tertiary_link", "unclassified",
-        "residential", "living_street", "service", "pedestrian", "road",
-    }
-)
+#: ``highway=*`` values of the ``streets`` network: what a car or a ground robot can drive on,
+#: service roads and pedestrian streets included. Footways, cycleways, steps and paths are left
+#: out: in a city they multiply the node count (memory is O(N^2)) without adding routes a platoon
+#: would take.
+STREET_HIGHWAYS = (
+    "motorway", "motorway_link", "trunk", "trunk_link", "primary", "primary_link",
+    "secondary", "secondary_link", "tertiary", "tertiary_link", "unclassified",
+    "residential", "living_street", "service", "pedestrian", "road",
+)  # fmt: skip
+
+#: The street networks an import can keep (``--network``): ``streets`` (the default, what the
+#: embedded maps are built with) and osmnx's own ``drive`` (no service roads), ``drive_service``
+#: and ``all`` (every way in use, footways and paths included), with osmnx's Overpass filters.
+NETWORKS = ("streets", "drive", "drive_service", "all")
+
+#: One clause of an Overpass way filter: ``["key"]``, ``["key"~"regex"]`` or ``["key"!~"regex"]``.
+_CLAUSE = re.compile(r'\["([^"]+)"(?:(!?~)"([^"]*)")?\]')
+
+
+def network_filter(network: str) -> str:
+    """The Overpass way filter of ``network`` (one of :data:`NETWORKS`)."""
+    if network == "streets":
+        return f'["highway"~"^({"|".join(STREET_HIGHWAYS)})$"]["area"!~"yes"]'
+    from osmnx import _overpass
+
+    return _overpass._get_network_filter(network)  # osmnx's filters, exactly as it sends them
+
+
+def parse_filter(text: str) -> list[tuple[str, str | None, str | None]]:
+    """An Overpass way filter as ``(key, operator, regex)`` clauses (operator ``None``: the key is present)."""
+    clauses = [(m.group(1), m.group(2), m.group(3)) for m in _CLAUSE.finditer(text)]
+    if "".join(m.group(0) for m in _CLAUSE.finditer(text)) != text:
+        raise SwarmjaxError(f"cannot read the Overpass filter {text!r}")
+    return clauses
+
+
+def keeps_way(clauses, tags: dict[str, str]) -> bool:
+    """Whether a way with ``tags`` passes the filter, as Overpass judges it: ``["k"]`` needs the
+    key, ``~`` a value matching the (unanchored) regex, ``!~`` no such value (a missing key passes)."""
+    for key, op, regex in clauses:
+        value = tags.get(key)
+        if op is None and value is None:
+            return False
+        if op == "~" and (value is None or not re.search(regex, value)):
+            return False
+        if op == "!~" and value is not None and re.search(regex, value):
+            return False
+    return True
 
 #: Floors of a building that tags neither ``building:levels`` nor ``height``.
 DEFAULT_FLOORS = 3.0
@@ -55,7 +101,7 @@ class ImportOptions:
 
     Attributes:
         bbox: ``(north, south, east, west)`` in degrees to crop a file to, or ``None``.
-        highways: the ``highway`` values kept as streets.
+        network: which ways are streets, one of :data:`NETWORKS` (the same filter online and offline).
         oneway: respect one-way streets. Off by default: rescue robots are not bound by traffic
             rules (UAVs fly over the street graph, UGVs are emergency vehicles), and in central
             Helsinki one-way streets leave the depot with a single way out.
@@ -69,7 +115,7 @@ class ImportOptions:
     """
 
     bbox: tuple[float, float, float, float] | None = None
-    highways: frozenset[str] = STREET_HIGHWAYS
+    network: str = "streets"
     oneway: bool = False
     consolidate_m: float = 12.0
     max_entrance_m: float = 120.0
@@ -78,6 +124,10 @@ class ImportOptions:
     min_component_fraction: float = 0.5
     n_max: int | None = None
     b_max: int | None = None
+
+    def __post_init__(self):
+        if self.network not in NETWORKS:
+            raise SwarmjaxError(f"unknown street network {self.network!r}; choose one of {', '.join(NETWORKS)}")
 
 
 def _require_osmnx():
@@ -108,6 +158,7 @@ def _read_extract(path: Path, opts: ImportOptions) -> _Extract:
     import osmium
 
     north, south, east, west = opts.bbox if opts.bbox else (90.0, -90.0, 180.0, -180.0)
+    streets = parse_filter(network_filter(opts.network))
     ex = _Extract({}, [], {}, [], {})
     all_way_nodes: dict[int, list[int]] = {}
 
@@ -122,7 +173,7 @@ def _read_extract(path: Path, opts: ImportOptions) -> _Extract:
             refs = [nd.ref for nd in w.nodes]
             tags = {t.k: t.v for t in w.tags}
             all_way_nodes[w.id] = refs
-            if tags.get("highway") in opts.highways and tags.get("area") != "yes":
+            if keeps_way(streets, tags):
                 ex.streets.append((refs, tags))
             elif "building" in tags:
                 ex.building_ways[w.id] = (refs, tags)
@@ -279,14 +330,21 @@ def _street_digraph(multigraph, oneway: bool) -> nx.DiGraph:
     return g
 
 
+def _wider_network(opts: ImportOptions) -> str:
+    """What to try when the ways kept are too few: a hint naming the ``--network`` flag."""
+    if opts.network == "all":
+        return ""
+    return f", or keep footways, paths and service roads too: --network all (ImportOptions.network; now {opts.network})"
+
+
 def _strong_core(g: nx.DiGraph, opts: ImportOptions) -> nx.DiGraph:
     if g.number_of_nodes() == 0:
-        raise SwarmjaxError("the file has no streets (no ways tagged highway=* of a street class)")
+        raise SwarmjaxError(f"the area has no streets of the {opts.network!r} network{_wider_network(opts)}")
     core = max(nx.strongly_connected_components(g), key=len)
     if len(core) < max(2, opts.min_component_fraction * g.number_of_nodes()):
         raise SwarmjaxError(
             f"the street graph falls apart: its largest strongly connected piece has only {len(core)} of "
-            f"{g.number_of_nodes()} nodes; import a larger or better-connected area"
+            f"{g.number_of_nodes()} nodes; import a larger or better-connected area{_wider_network(opts)}"
         )
     return g.subgraph(core).copy()
 
@@ -342,7 +400,7 @@ def import_file(
     with tempfile.TemporaryDirectory(prefix="swarmjax-osm-") as tmp:
         streets_xml, buildings_xml = Path(tmp, "streets.osm"), Path(tmp, "buildings.osm")
         if _write_streets(ex, streets_xml) == 0:
-            raise SwarmjaxError(f"{str(p)!r} has no streets (no ways tagged highway=* of a street class)")
+            raise SwarmjaxError(f"{str(p)!r} has no streets of the {opts.network!r} network{_wider_network(opts)}")
         n_buildings = _write_buildings(ex, buildings_xml)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -359,8 +417,9 @@ def import_file(
 def import_place(place: str, opts: ImportOptions = ImportOptions()) -> tuple[CityMap, MapInfo]:
     """Import a named place (geocoded by Nominatim; needs internet)."""
     ox = _require_osmnx()
+    streets = network_filter(opts.network)
     try:
-        graph = ox.graph_from_place(place, network_type="drive", simplify=True, retain_all=True)
+        graph = ox.graph_from_place(place, custom_filter=streets, simplify=True, retain_all=True)
         gdf = ox.features_from_place(place, tags={"building": True})
     except Exception as err:  # noqa: BLE001 - network and geocoding failures have many types
         raise SwarmjaxError(f"could not download {place!r} from OpenStreetMap: {err}") from None
@@ -375,8 +434,9 @@ def import_bbox(
     north, south, east, west = bbox
     if not (north > south and east > west):
         raise SwarmjaxError(f"bounding box {bbox} must have north > south and east > west")
+    streets = network_filter(opts.network)
     try:
-        graph = ox.graph_from_bbox((west, south, east, north), network_type="drive", simplify=True, retain_all=True)
+        graph = ox.graph_from_bbox((west, south, east, north), custom_filter=streets, simplify=True, retain_all=True)
         gdf = ox.features_from_bbox((west, south, east, north), tags={"building": True})
     except Exception as err:  # noqa: BLE001 - network failures have many types
         raise SwarmjaxError(f"could not download bounding box {bbox} from OpenStreetMap: {err}") from None
