@@ -131,7 +131,9 @@ def test_bad_arguments(setup):
 def test_cli_flies_a_baseline_with_given_talents(capsys, tmp_path):
     """``evaluate --policy greedy --talents``: a poor body costs the greedy commander successes on
     the shipped test bank (the same 40 missions, so the comparison is paired), and bad talents or
-    talents with a RUN are one error line each."""
+    talents with a RUN are one error line each. ``--replay`` animates an episode or draws it."""
+    from PIL import Image
+
     from swarmjax.cli import main
 
     def success(*extra):
@@ -139,11 +141,14 @@ def test_cli_flies_a_baseline_with_given_talents(capsys, tmp_path):
         assert main(args) == 0
         return json.loads(capsys.readouterr().out)
 
-    default, poor = success(), success("--talents", "0.1,16,3000")
+    gif, png = tmp_path / "replay.gif", tmp_path / "replay.png"
+    default, poor = success("--replay", str(gif)), success("--talents", "0.1,16,3000", "--replay", str(png))
+    with Image.open(gif) as frames, Image.open(png) as still:
+        assert frames.n_frames > 2 and still.format == "PNG" and default["replay"] == str(gif)
     assert poor["talents"] == {"search_speed": pytest.approx(0.1), "cruise_speed_mps": 16.0, "range_m": 3000.0}
     assert poor["success_rate"] < default["success_rate"] - 0.05
     for bad in (["--policy", "greedy", "--talents", "1,2"], ["--policy", "random", "--talents", "2,20,5000"],
-                [str(tmp_path), "--talents", "0.5,20,5000"]):
+                [str(tmp_path), "--talents", "0.5,20,5000"], ["--policy", "greedy", "--replay", "replay.avi"]):
         assert main(["evaluate", *bad]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
-    assert len(errors) == 3 and all(line.startswith("error: ") for line in errors)
+    assert len(errors) == 4 and all(line.startswith("error: ") for line in errors)

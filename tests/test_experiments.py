@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from swarmjax.errors import SwarmjaxError
-from swarmjax.study.ablations import AblationConfig
+from swarmjax.study.ablations import AblationConfig, parse_variant, variant
 from swarmjax.train.config import parse_overrides
 
 EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
@@ -20,10 +20,33 @@ def test_overrides_take_their_fields_types_and_reach_every_variant():
     overrides = parse_overrides(["num_steps=16", "lr=5e-4", "anneal_lr=False", "encoder=mlp"])
     assert overrides == (("num_steps", 16), ("lr", 5e-4), ("anneal_lr", False), ("encoder", "mlp"))
     cfg = AblationConfig(variants=("codesign", "fixed_talents"), transfers=(), overrides=overrides)
-    for variant in cfg.variants:
-        train = cfg.train_config(variant)
+    for name in cfg.variants:
+        train = cfg.train_config(name)
         assert (train.num_steps, train.lr, train.anneal_lr, train.encoder) == (16, 5e-4, False, "mlp")
     assert cfg.train_config("fixed_talents").mode == "fixed"
+
+
+def test_a_variant_is_data_from_python_or_the_command_line():
+    assert parse_variant("low_lr:lr=5e-4,anneal_lr=false") == variant("low_lr", lr=5e-4, anneal_lr=False)
+    cfg = AblationConfig(variants=("codesign",), custom=(variant("low_lr", lr=5e-4),), transfers=())
+    assert cfg.names == ["codesign", "low_lr"]
+    assert cfg.train_config("low_lr").lr == 5e-4 and cfg.train_config("codesign").lr != 5e-4
+
+
+@pytest.mark.parametrize(
+    "custom, message",
+    [((variant("codesign", lr=1e-3),), "is taken"), ((variant("a", lr=1e-3), variant("a", lr=2e-3)), "is taken"),
+     ((variant("a", learning_rate=1e-3),), "learning_rate"), ((variant("a"),), "must change")],
+)
+def test_bad_custom_variants_are_refused_by_name(custom, message):
+    with pytest.raises(SwarmjaxError, match=message):
+        AblationConfig(custom=custom, transfers=())
+
+
+@pytest.mark.parametrize("text, message", [("low_lr", "NAME:FIELD=VALUE"), ("low_lr:lr=fast", "--variant lr wants")])
+def test_bad_variant_flags_are_refused(text, message):
+    with pytest.raises(SwarmjaxError, match=message):
+        parse_variant(text)
 
 
 @given(

@@ -19,6 +19,10 @@ talents, intervals over training seeds):
   1,000 of the same distribution (the first 30 are those) — what the larger bank buys (at the
   ``paper`` preset, which trains on 30, it is the ``codesign`` variant again).
 
+Variants are data: :func:`variant` (or ``experiments/ablations.py --variant NAME:field=value,...``)
+defines one more by the ``TrainConfig`` fields it changes, e.g. ``variant("low_lr", lr=5e-4)``,
+and :class:`AblationConfig` runs it beside the built-in ones.
+
 Transfer: the ``codesign`` policy, trained on one map with the training team sizes, is also tested
 on scenarios with teams larger than any in training, on a procedural city and on a second real
 map (``kotka``), without retraining. Every variant is a resumable stage
@@ -53,6 +57,26 @@ VARIANTS: dict[str, dict[str, Any]] = {
 #: Transfer test name -> what it tests the ``codesign`` policy on.
 TRANSFERS = ("large_teams", "procedural_city", "kotka")
 
+#: A variant defined as data: its name and the ``TrainConfig`` fields it changes, as pairs.
+Variant = tuple[str, tuple[tuple[str, Any], ...]]
+
+
+def variant(name: str, **fields: Any) -> Variant:
+    """A variant of the full model that changes ``fields`` of its ``TrainConfig``, for
+    :attr:`AblationConfig.custom`: ``variant("low_lr", lr=5e-4)``."""
+    return name, tuple(fields.items())
+
+
+def parse_variant(text: str) -> Variant:
+    """``NAME:field=value,field=value`` (``--variant``) as a :data:`Variant`, each value read as
+    its field's type."""
+    from swarmjax.train.config import parse_overrides
+
+    name, sep, assignments = text.partition(":")
+    if not sep or not name or not assignments:
+        raise SwarmjaxError(f"--variant wants NAME:FIELD=VALUE[,FIELD=VALUE...], got {text!r}")
+    return name, parse_overrides(assignments.split(","), {"total_steps": "use --steps"}, flag="--variant")
+
 
 @dataclasses.dataclass(frozen=True)
 class AblationConfig:
@@ -61,6 +85,7 @@ class AblationConfig:
     Attributes:
         preset: training preset of every variant.
         variants: which of :data:`VARIANTS` (``codesign`` is needed for the transfer tests).
+        custom: further variants defined as data (:func:`variant`), run after ``variants``.
         transfers: which of :data:`TRANSFERS`.
         map_path: training map (``None``: the embedded Helsinki map).
         seeds: training seeds per variant.
@@ -73,6 +98,7 @@ class AblationConfig:
 
     preset: str = "quick"
     variants: tuple[str, ...] = tuple(VARIANTS)
+    custom: tuple[Variant, ...] = ()
     transfers: tuple[str, ...] = TRANSFERS
     map_path: str | None = None
     seeds: int = 3
@@ -89,15 +115,30 @@ class AblationConfig:
                 f"unknown ablation(s) {', '.join(unknown)}; variants: {', '.join(VARIANTS)}; "
                 f"transfers: {', '.join(TRANSFERS)}"
             )
+        from swarmjax.train.config import TrainConfig
+
+        fields = {f.name for f in dataclasses.fields(TrainConfig)}
+        for name, changes in self.custom:
+            if name in VARIANTS or name == "transfer" or name == "report" or self.names.count(name) > 1:
+                raise SwarmjaxError(f"variant name {name!r} is taken; give the custom variant another name")
+            wrong = [field for field, _ in changes if field not in fields]
+            if wrong or not changes:
+                raise SwarmjaxError(f"variant {name!r} must change TrainConfig fields; {wrong or 'none'} are not any")
         if self.transfers and "codesign" not in self.variants:
             raise SwarmjaxError("the transfer tests use the codesign variant; include it or pass no transfers")
         if self.seeds < 1 or self.episodes < 1:
             raise SwarmjaxError(f"need at least one seed and one episode, got {self.seeds} and {self.episodes}")
 
+    @property
+    def names(self) -> list[str]:
+        """Every variant this study trains: the built-in ones, then the custom ones."""
+        return [*self.variants, *(name for name, _ in self.custom)]
+
     def train_config(self, variant: str):
         from swarmjax.train.config import preset
 
-        fields = dict(self.overrides, **VARIANTS[variant])
+        changes = dict(self.custom).get(variant)
+        fields = dict(self.overrides, **(VARIANTS[variant] if changes is None else dict(changes)))
         if self.steps is not None:
             fields["total_steps"] = self.steps
         return preset(self.preset, **fields)
@@ -176,7 +217,7 @@ def plot_ablations(rows: dict[str, dict], *, ax=None):
 def _stage_report(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
     def run(folder: Path, results: dict) -> dict:
         root = folder.parent
-        rows = {v: results[v]["test"] for v in cfg.variants}
+        rows = {v: results[v]["test"] for v in cfg.names}
         rows.update({f"transfer: {t}": results["transfer"][t] for t in cfg.transfers})
         kept = ("success_rate", "reward_mean", "survival_rate", "completion_time_s", "ci95", "talents")
         table = {name: {k: r[k] for k in kept} for name, r in rows.items()}
@@ -186,6 +227,8 @@ def _stage_report(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
             "",
             *([f"Every variant also sets {', '.join(f'{k}={v}' for k, v in cfg.overrides)}.", ""]
               if cfg.overrides else []),
+            *[f"Variant {name} sets {', '.join(f'{k}={v}' for k, v in changes)}." for name, changes in cfg.custom],
+            *([""] if cfg.custom else []),
             "| variant | success rate [95 % CI] | reward | survival |",
             "|---|---|---|---|",
         ]
@@ -205,7 +248,7 @@ def _stage_report(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
 
 
 def ablation_stages(cfg: AblationConfig) -> list[Stage]:
-    stages = [Stage(v, f"train and test {v}", _train_and_test(cfg, v)) for v in cfg.variants]
+    stages = [Stage(v, f"train and test {v}", _train_and_test(cfg, v)) for v in cfg.names]
     if cfg.transfers:
         stages.append(Stage("transfer", "test the codesign policy on unseen teams and maps", _stage_transfer(cfg)))
     stages.append(Stage("report", "ablation table and figure", _stage_report(cfg)))
@@ -214,7 +257,7 @@ def ablation_stages(cfg: AblationConfig) -> list[Stage]:
 
 def run_ablations(out: str | Path, cfg: AblationConfig, *, log=print) -> dict:
     """Run (or resume) the ablation study in ``out``; returns ``ablations.json``'s content."""
-    for variant in cfg.variants:
-        cfg.train_config(variant)  # an impossible budget fails before any training
+    for name in cfg.names:
+        cfg.train_config(name)  # an impossible budget fails before any training
     run_stages(out, ablation_stages(cfg), dataclasses.asdict(cfg), log=log)
     return json.loads((Path(out) / "ablations.json").read_text())

@@ -215,7 +215,7 @@ def preset(name: str, **overrides: Any) -> TrainConfig:
 
 
 def parse_overrides(
-    assignments: list[str] | tuple[str, ...], reserved: dict[str, str] | None = None
+    assignments: list[str] | tuple[str, ...], reserved: dict[str, str] | None = None, flag: str = "--set"
 ) -> tuple[tuple[str, Any], ...]:
     """``--set`` assignments as ``TrainConfig`` fields: ``["lr=5e-4", "anneal_lr=false"]`` ->
     ``(("lr", 0.0005), ("anneal_lr", False))``.
@@ -223,7 +223,7 @@ def parse_overrides(
     Each value is read as its field's type, so ``"16"`` cannot land where an int belongs; whether
     the resulting config is valid is checked by ``TrainConfig`` itself. ``reserved`` maps fields
     that a command sets otherwise to a hint on how (``{"total_steps": "use --steps"}``): one setting
-    has one spelling per command.
+    has one spelling per command. ``flag`` is the option the errors name.
     """
     reserved = reserved or {}
     types = {f.name: type(f.default) for f in dataclasses.fields(TrainConfig)}
@@ -231,9 +231,9 @@ def parse_overrides(
     for text in assignments:
         name, sep, value = text.partition("=")
         if not sep or name not in types:
-            raise SwarmjaxError(f"--set wants FIELD=VALUE with a TrainConfig field, got {text!r}")
+            raise SwarmjaxError(f"{flag} wants FIELD=VALUE with a TrainConfig field, got {text!r}")
         if name in reserved:
-            raise SwarmjaxError(f"--set {name}: {reserved[name]}")
+            raise SwarmjaxError(f"{flag} {name}: {reserved[name]}")
         kind = types[name]
         try:
             if kind is bool:
@@ -243,5 +243,5 @@ def parse_overrides(
             else:
                 parsed.append((name, kind(value)))
         except ValueError:
-            raise SwarmjaxError(f"--set {name} wants a {kind.__name__}, got {value!r}") from None
+            raise SwarmjaxError(f"{flag} {name} wants a {kind.__name__}, got {value!r}") from None
     return tuple(parsed)
