@@ -108,7 +108,8 @@ def rollout(
     return _rollout(env, policy, episodes, key, env.default_params() if params is None else params)
 
 
-def _rollout(env: SwarmEnv, policy: Policy, episodes: int, key: jax.Array, params: EnvParams) -> dict:
+def _play(env: SwarmEnv, policy: Policy, episodes: int, key: jax.Array, params: EnvParams) -> dict:
+    """:func:`rollout`'s program: a bank's scenarios, or one drawn per episode made into a bank."""
     from swarmjax.study.evaluate import rollout as play_bank
 
     bank = env.generator
@@ -118,10 +119,10 @@ def _rollout(env: SwarmEnv, policy: Policy, episodes: int, key: jax.Array, param
     return play_bank(env, policy, bank, key, episodes, lambda _k: params)
 
 
-_rollout = cpu_tuned_jit(_rollout, static_argnums=(0, 1, 2))
+_rollout = cpu_tuned_jit(_play, static_argnums=(0, 1, 2))
 
 
-def load_policy(run_dir: str | os.PathLike, seed: int | None = None) -> tuple[Policy, jax.Array]:
+def load_policy(run_dir: str | os.PathLike, seed: int | None = None) -> tuple[Policy, EnvParams]:
     """A finished run's deterministic ``policy(key, observation) -> action`` and its talents as
     :class:`EnvParams`, ready for :func:`rollout` (``seed``: which training seed, default the one
     the run chose)."""
