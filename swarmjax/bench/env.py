@@ -62,28 +62,21 @@ def _shard(fn, devices):
     from jax.sharding import Mesh, PartitionSpec
 
     mesh, spec = Mesh(np.asarray(devices), ("envs",)), PartitionSpec("envs")
-    try:
-        shard_map = jax.shard_map
-        kwargs = {"check_vma": False}
-    except AttributeError:  # older JAX
-        from jax.experimental.shard_map import shard_map
-
-        kwargs = {"check_rep": False}
     # The environments are independent, so no collective is needed; the variance check is off
     # because the env builds per-episode constants (a reset) that its loops then mix with keys.
-    return shard_map(fn, mesh=mesh, in_specs=spec, out_specs=spec, **kwargs)
+    return jax.shard_map(fn, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
 
 
 def measure(city, config, batch: int, steps: int, repeat: int, devices: list | None = None) -> dict:
     """One row: steps/s, episodes/s and bytes of state per environment (``batch`` split over ``devices``)."""
-    from swarmjax.env import AutoResetWrapper, SwarmEnv, random_policy
-    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.api import make
+    from swarmjax.env import AutoResetWrapper, random_policy
 
     devices = devices or jax.devices()[:1]
     if batch % len(devices):
         raise SwarmjaxError(f"batch {batch} does not split over {len(devices)} devices")
     per = batch // len(devices)
-    env = AutoResetWrapper(SwarmEnv(city, config, scenario_bank(city, config, "train").generator()))
+    env = AutoResetWrapper(make(city, "train", config=config)[0])
     params = env.default_params()
 
     def local(keys):

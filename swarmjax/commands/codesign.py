@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
+
+from swarmjax.cli import progress_line
 
 
 def register(sub) -> None:
@@ -27,6 +30,7 @@ def register(sub) -> None:
         help="a TrainConfig field for both trainings (repeatable), e.g. --set greedy_prior=6",
     )
     p.add_argument("--out", required=True, help="study folder; re-running with it reuses finished stages")
+    p.add_argument("--json", action="store_true", help="print report.json on stdout (progress goes to stderr)")
     p.set_defaults(func=_run)
 
 
@@ -34,7 +38,7 @@ def _run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from swarmjax.devices import parse_devices
-    from swarmjax.io import io_errors
+    from swarmjax.io import dumps, io_errors
     from swarmjax.study.codesign import STUDY_SETS, StudyConfig, run_codesign
     from swarmjax.study.report import comparison_text
     from swarmjax.train.config import parse_overrides
@@ -45,6 +49,10 @@ def _run(args: argparse.Namespace) -> int:
     )
     cfg = dataclasses.replace(cfg, devices=parse_devices(args.devices, cfg.train_config("codesign").num_envs))
     with io_errors():
+        if args.json:
+            report = run_codesign(args.out, cfg, log=progress_line)
+            sys.stdout.write(dumps(report, indent=2) + "\n")
+            return 0
         report = run_codesign(args.out, cfg)
     print(report["effect"])
     print(comparison_text(report["against_paper"]))

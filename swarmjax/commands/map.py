@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
@@ -23,6 +22,10 @@ def register(sub) -> None:
     imp.add_argument("--crop", metavar="N,S,E,W", help="crop a local file to this bounding box")
     imp.add_argument("--consolidate", type=float, default=12.0, metavar="M",
                      help="merge intersections closer than M metres (0 keeps all; default 12)")
+    imp.add_argument("--network", default="streets", metavar="NETWORK",
+                     help="which ways are streets, the same online and offline: streets (default: drivable roads, "
+                     "service roads and pedestrian streets), or osmnx's drive, drive_service, all (footways and "
+                     "paths too, e.g. a campus)")
     imp.add_argument("--oneway", action="store_true",
                      help="respect one-way streets (default: rescue robots drive both ways)")
     imp.add_argument("--min-buildings", type=int, default=10, help="fail below this many buildings (default 10)")
@@ -63,6 +66,7 @@ def _import(args: argparse.Namespace) -> int:
     opts = ImportOptions(
         bbox=parse_bbox(args.crop) if args.crop else None,
         consolidate_m=args.consolidate,
+        network=args.network,
         oneway=args.oneway,
         min_buildings=args.min_buildings,
         n_max=args.n_max,
@@ -84,6 +88,7 @@ def _import(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    from swarmjax.io import dumps
     from swarmjax.maps import open_map
 
     if args.png is not None and not args.png.endswith(".png"):
@@ -102,12 +107,13 @@ def _show(args: argparse.Namespace) -> int:
         "attribution": info.attribution,
     }
     if args.png is not None:
-        from swarmjax.maps.plot import save_map_png
+        from swarmjax.figures import save_png
+        from swarmjax.maps.plot import plot_map
 
-        save_map_png(args.png, city, info)
+        save_png(plot_map(city, info), args.png, dpi=130)
     stats = _mission_stats(city) if args.stats else None
     if args.json:
-        sys.stdout.write(json.dumps({"map": facts} | ({"banks": stats} if stats else {}), indent=2) + "\n")
+        sys.stdout.write(dumps({"map": facts} | ({"banks": stats} if stats else {}), indent=2) + "\n")
         return 0
     print(
         f"{info.name}: {city.n_nodes} street nodes (N_max {city.n_max}), {city.n_buildings} buildings "

@@ -499,6 +499,7 @@ def _stage_search(cfg: NestedConfig, folder: Path, results: dict, *, log, progre
 def _write_run(folder: Path, cfg: NestedConfig, result: PopulationResult, seed: int, seeds: int) -> None:
     """The final training as an ordinary run directory (``swarmjax evaluate`` reads it)."""
     from swarmjax.train.checkpoint import CheckpointStore
+    from swarmjax.figures import save_png
     from swarmjax.train.curves import plot_curves
     from swarmjax.train.progress import MetricsLog, metric_rows
     from swarmjax.train.run import map_record
@@ -525,7 +526,7 @@ def _write_run(folder: Path, cfg: NestedConfig, result: PopulationResult, seed: 
     chosen = {**per_seed[0], "mode": "fixed", "seed": best_seed(rows, seeds), "per_seed": per_seed}
     write_json(folder / "talents.json", chosen)
     title = f"best nested design: {config.num_updates * config.batch_size:,} steps per seed"
-    plot_curves(rows, folder / "curves.png", title=title)
+    save_png(plot_curves(rows, title=title), folder / "curves.png", dpi=110)
 
 
 def _stage_final(cfg: NestedConfig, folder: Path, results: dict, *, log, progress: bool) -> dict:
@@ -555,17 +556,13 @@ def _stage_final(cfg: NestedConfig, folder: Path, results: dict, *, log, progres
 
 
 def _stage_evaluate(cfg: NestedConfig, folder: Path, results: dict) -> dict:
-    from swarmjax.env import EnvConfig, SwarmEnv
-    from swarmjax.maps import open_map
-    from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.api import make
     from swarmjax.study.trained import evaluate_run
 
-    city, _ = open_map(cfg.map_path)
-    bank = scenario_bank(city, EnvConfig(), "test")
-    env = SwarmEnv(city, EnvConfig(), generator=bank.generator())
+    env, _ = make(cfg.map_path, "test")
     # The same evaluation key as the co-design study's, so both face the same victims.
     key = jax.random.PRNGKey(cfg.seed + 7)
-    out = evaluate_run(results["final"]["run"], env, bank.generator(), episodes=cfg.episodes, key=key)
+    out = evaluate_run(results["final"]["run"], env, env.generator, episodes=cfg.episodes, key=key)
     write_json(folder / "nested.json", out)
     return {"nested": out}
 

@@ -173,12 +173,9 @@ def select_fixed_design(sensitivity: dict[str, Any]) -> dict[str, Any]:
 def plot_sensitivity(sensitivity: dict[str, Any], ax=None):
     """Greedy success along the fixed range's curve and at the long range (search and cruise held),
     with 95 % intervals; returns the Figure."""
-    from matplotlib.figure import Figure
+    from swarmjax.figures import panels
 
-    if ax is None:
-        fig = Figure(figsize=(6.4, 4.0))
-        ax = fig.add_subplot()
-    fig = ax.figure
+    fig, ax = panels(ax, figsize=(6.4, 4.0))
     km = sensitivity["range_m"] / 1000, sensitivity["long_range_m"] / 1000
     for rows, label, marker in (
         (sensitivity["along_5km_curve"], f"{km[0]:g} km (Pareto points)", "o"),
@@ -216,11 +213,11 @@ def write_sensitivity(folder, sensitivity: dict[str, Any]) -> dict[str, str]:
     """``sensitivity.json`` and ``fig_sensitivity.png`` in ``folder``; returns their paths."""
     from pathlib import Path
 
-    from swarmjax.io import atomic_path, write_json
+    from swarmjax.figures import save_png
+    from swarmjax.io import write_json
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     write_json(folder / "sensitivity.json", sensitivity)
-    with atomic_path(folder / "fig_sensitivity.png") as tmp:
-        plot_sensitivity(sensitivity).savefig(tmp, dpi=120, format="png")
+    save_png(plot_sensitivity(sensitivity), folder / "fig_sensitivity.png", dpi=120)
     return {"json": str(folder / "sensitivity.json"), "figure": str(folder / "fig_sensitivity.png")}

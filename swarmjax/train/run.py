@@ -40,9 +40,10 @@ from jax.sharding import Mesh, PartitionSpec
 
 from swarmjax._compile import RUN_ONCE, cpu_tuned_jit
 from swarmjax.devices import divisor_at_most, use_devices
-from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv
+from swarmjax.env import AutoResetWrapper, EnvConfig
 from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
+from swarmjax.figures import save_png
 from swarmjax.io import check_output_dir, write_json
 from swarmjax.runlock import locked
 from swarmjax.train.checkpoint import CheckpointStore
@@ -87,14 +88,10 @@ def build_env(
 def _cached_env(
     map_path: str | None, env_config: EnvConfig, fresh_victims: bool, train_scenarios: int
 ) -> AutoResetWrapper:
-    from swarmjax.maps import open_map
-    from swarmjax.scenario.banks import scenario_bank
-    from swarmjax.scenario.generator import BankGenerator
+    from swarmjax.api import make
 
-    city, _ = open_map(map_path)
-    bank = scenario_bank(city, env_config, "train", size=train_scenarios)
-    generator = BankGenerator(bank.scenarios, shuffle_goals=fresh_victims)
-    return AutoResetWrapper(SwarmEnv(city, env_config, generator=generator))
+    env, _ = make(map_path, "train", config=env_config, size=train_scenarios, fresh_victims=fresh_victims)
+    return AutoResetWrapper(env)
 
 
 def training_env(config: TrainConfig, map_path: str | None) -> AutoResetWrapper:
@@ -487,7 +484,7 @@ def _finish(run: Path, trainer: Trainer, state: TrainState, seeds: int, config: 
     )
     write_json(run / "talents.json", result)
     title = f"{config.mode}: {config.num_updates * config.batch_size:,} steps per seed"
-    plot_curves(rows, run / "curves.png", title=title)
+    save_png(plot_curves(rows, title=title), run / "curves.png", dpi=110)
     if jax.process_count() > 1:
         multihost_utils.sync_global_devices("talents.json written")
     return result
