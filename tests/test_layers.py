@@ -1,6 +1,7 @@
 """The package's layers: a module imports only from the layers below its own.
 
-map -> scenario -> env <- policy -> train -> bench -> study -> commands; design stands beside env and
+map -> scenario -> env <- policy -> train -> bench -> study -> cli -> commands and the top-level API;
+design stands beside env and
 imports neither the simulator nor the map. The foundation (config, errors, io, compilation, random
 numbers, devices) imports only itself. Every import counts, the ones inside a function included.
 """
@@ -19,7 +20,8 @@ LAYERS = [
     {"train"},
     {"bench"},
     {"study"},
-    {"commands"},
+    {"cli"},
+    {"api", "commands"},
 ]
 RANK = {name: rank for rank, names in enumerate(LAYERS) for name in names}
 

@@ -314,12 +314,14 @@ def test_output_paths_that_cannot_be_written_are_one_error_line(whole, tiny, tmp
     a_file.write_text("mine")
     run_with_a_folder = tmp_path / "run"
     (run_with_a_folder / "talents.json").mkdir(parents=True)
+    a_folder_named_png = tmp_path / "replay.png"
+    a_folder_named_png.mkdir()
     cases = [
         ([*TRAIN, "--out", str(a_file)], "is a file, not a folder"),
         ([*TRAIN, "--out", str(a_file / "run")], "is a file, not a folder"),
         ([*TRAIN, "--out", str(run_with_a_folder)], "is a folder where swarmjax writes a file"),
         (["codesign", "--devices", "1", "--out", str(a_file)], "is a file, not a folder"),
-        (["evaluate", str(whole), "--replay", str(tmp_path)], "it is a folder"),
+        (["evaluate", str(whole), "--replay", str(a_folder_named_png)], "it is a folder"),
         (["evaluate", str(whole), "--replay", str(a_file / "replay.png")], "is a file, not a folder"),
     ]
     for args, reason in cases:
