@@ -25,7 +25,7 @@ __version__ = "0.1.0"
 
 #: Top-level name -> the module that defines it.
 _EXPORTS = {
-    "make": "swarmjax.api",
+    "make": "swarmjax.env.make",
     "rollout": "swarmjax.api",
     "load_policy": "swarmjax.api",
     "default_pareto": "swarmjax.design.pareto",

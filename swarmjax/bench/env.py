@@ -69,7 +69,7 @@ def _shard(fn, devices):
 
 def measure(city, config, batch: int, steps: int, repeat: int, devices: list | None = None) -> dict:
     """One row: steps/s, episodes/s and bytes of state per environment (``batch`` split over ``devices``)."""
-    from swarmjax.api import make
+    from swarmjax.env.make import make
     from swarmjax.env import AutoResetWrapper, random_policy
 
     devices = devices or jax.devices()[:1]

@@ -46,7 +46,7 @@ def _simulator(city, config: EnvConfig, generator, params) -> tuple[SwarmEnv, En
     """The simulator behind an adapter: ``city`` (a map, its name or path, ``None`` for the default)
     with ``generator``, by default the map's training bank."""
     if generator is None:
-        from swarmjax.api import make
+        from swarmjax.env.make import make
 
         env, default = make(city, "train", config=config)
     else:

@@ -146,7 +146,7 @@ class AblationConfig:
 
 def _transfer_target(name: str, train_map: str | None):
     """The environment of a transfer test, its generator the test bank."""
-    from swarmjax.api import make
+    from swarmjax.env.make import make
     from swarmjax.env import EnvConfig, SwarmEnv
     from swarmjax.maps import open_map
     from swarmjax.maps.procedural import procedural_city
@@ -164,7 +164,7 @@ def _transfer_target(name: str, train_map: str | None):
 
 def _train_and_test(cfg: AblationConfig, variant: str) -> Callable[[Path, dict], dict]:
     def run(folder: Path, results: dict) -> dict:
-        from swarmjax.api import make
+        from swarmjax.env.make import make
         from swarmjax.study.trained import evaluate_run
         from swarmjax.train.run import train_run
 

@@ -556,7 +556,7 @@ def _stage_final(cfg: NestedConfig, folder: Path, results: dict, *, log, progres
 
 
 def _stage_evaluate(cfg: NestedConfig, folder: Path, results: dict) -> dict:
-    from swarmjax.api import make
+    from swarmjax.env.make import make
     from swarmjax.study.trained import evaluate_run
 
     env, _ = make(cfg.map_path, "test")

@@ -88,7 +88,7 @@ def build_env(
 def _cached_env(
     map_path: str | None, env_config: EnvConfig, fresh_victims: bool, train_scenarios: int
 ) -> AutoResetWrapper:
-    from swarmjax.api import make
+    from swarmjax.env.make import make
 
     env, _ = make(map_path, "train", config=env_config, size=train_scenarios, fresh_victims=fresh_victims)
     return AutoResetWrapper(env)
