@@ -108,16 +108,35 @@ def _comparison(report: dict) -> str:
     return "n/a"
 
 
+def _talents(t: dict) -> str:
+    """``0.49 / 25.7 m/s / 16.2 km``: search speed, cruise speed and range."""
+    if not {"search_speed", "cruise_speed_mps", "range_m"} <= set(t):
+        return _value(t)
+    return f"{t['search_speed']:.2f} / {t['cruise_speed_mps']:.1f} m/s / {t['range_m'] / 1000:.1f} km"
+
+
 def _details(report: dict) -> str:
-    """The optional parts of a report, each named: how the fixed design was chosen, the sensitivity
-    analysis, the decisions per episode."""
+    """The optional parts of a report, each named and short: the fixed design chosen and from how
+    many candidates, the sensitivity to range, the decisions per episode."""
     parts = []
-    fixed = report.get("fixed") or {}
-    if "selection" in fixed:
-        parts.append(f"fixed design: {_value(fixed['selection'])}")
-    for key in ("sensitivity", "decisions_per_episode"):
-        if key in report:
-            parts.append(f"{key.replace('_', ' ')}: {_value(report[key])}")
+    selection = (report.get("fixed") or {}).get("selection")
+    if selection:
+        scores = ", ".join(f"{s:.3f}" for s in selection["scores"])
+        parts.append(
+            f"fixed design {_talents(selection['talents'])}, candidate {selection['chosen']} of "
+            f"{len(selection['candidates'])} (greedy success {scores})"
+        )
+    sens = report.get("sensitivity")
+    if sens:
+        lo, hi = sens["ci95"]
+        span = "n/a" if lo is None else f"[{lo:+.3f}, {hi:+.3f}]"
+        parts.append(
+            f"greedy success {sens['long_range_m'] / 1000:g} km minus {sens['range_m'] / 1000:g} km "
+            f"{sens['range_15km_minus_5km']:+.3f} {span}, spread along the curve {sens['along_5km_spread']:.3f}"
+        )
+    decisions = report.get("decisions_per_episode")
+    if decisions:
+        parts.append("decisions per episode " + " / ".join(f"{k} {v:.1f}" for k, v in decisions.items()))
     return "; ".join(parts) or "-"
 
 
@@ -127,14 +146,14 @@ def study_row(report: dict, folder: Path) -> str:
     if "nested" in report:
         cells = [
             f"nested `{folder.name}`", _success(report["nested"]), "-", "-", "-", "-",
-            _value(report.get("talents", {})), _details(report), _duration(time_s),
+            _talents(report.get("talents", {})), _details(report), _duration(time_s),
         ]  # fmt: skip
     else:
         baselines = report.get("baselines", {})
         cells = [
             f"co-design `{folder.name}`", _success(report.get("codesign")), _success(report.get("fixed")),
             _comparison(report), _success(baselines.get("greedy")), _success(baselines.get("random")),
-            _value(report.get("talents", {})), _details(report), _duration(time_s),
+            _talents(report.get("talents", {})), _details(report), _duration(time_s),
         ]  # fmt: skip
     return "| " + " | ".join([*cells, machine, f"`{study_command(report, folder)}`"]) + " |"
 
@@ -161,7 +180,7 @@ def bench_command(result: dict) -> str:
         args += ["--devices", multi[0].split("_")[1]] if multi else []
     elif name == "nsga2":
         budget = result.get("budget", {})
-        args += ["--problems", ",".join(row["problem"] for row in result["problems"])]
+        args += ["--problems", ",".join(result["problems"])]
         args += [f"--{k}={budget[k]}" for k in ("runs", "pop", "gens", "seed") if k in budget]
     return shlex.join(args)
 
@@ -184,9 +203,9 @@ def bench_summary(result: dict) -> str:
         )
     if name == "nsga2":
         rows = [
-            f"{r['problem']}: {r['speedup']:.1f}x pymoo ({r['speedup_compiled']:.0f}x compiled), "
+            f"{problem}: {r['speedup']:.1f}x pymoo ({r['speedup_compiled']:.0f}x compiled), "
             f"hypervolume ratio {r['hv_ratio']:.3f}"
-            for r in result["problems"]
+            for problem, r in result["problems"].items()
         ]
         return "; ".join(rows)
     return (

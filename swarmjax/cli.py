@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import shlex
 import sys
 import traceback
 from typing import Sequence
@@ -64,7 +65,9 @@ def progress_line(line: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    args.command_line = shlex.join(["swarmjax", *argv])  # what a result records as the command that made it
     if args.command != "bench":
         enable_compilation_cache()
     try:

@@ -16,13 +16,18 @@ from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.generator import ScenarioSampler
 
-DOC = Path(__file__).parent.parent / "docs" / "api.md"
+ROOT = Path(__file__).parent.parent
+
+
+def _first_python_block(path: Path) -> str:
+    return re.search(r"```python\n(.*?)```", path.read_text(), re.S).group(1)
 
 
 def test_the_documented_user_script_runs(capsys):
-    script = re.search(r"```python\n(.*?)```", DOC.read_text(), re.S).group(1)
+    script = _first_python_block(ROOT / "README.md")
+    assert script == _first_python_block(ROOT / "docs" / "api.md")  # the README shows what docs/api.md does
     assert len(script.strip().splitlines()) <= 10 and "4096" in script
-    exec(compile(script, str(DOC), "exec"), {})
+    exec(compile(script, "README.md", "exec"), {})
     rate = float(re.fullmatch(r"greedy success rate: ([\d.]+)%\n", capsys.readouterr().out).group(1))
     assert 0 < rate < 100
 

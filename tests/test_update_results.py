@@ -98,7 +98,7 @@ def test_no_input_leaves_the_tables_empty_and_a_foreign_file_is_refused(tmp_path
     [
         ({"best_batch": 1024, "speedup": 210.0, "map": "helsinki", "rows": [{"steps_per_s": 5e4}]},
          "50,000 decisions/s at batch 1024 on `helsinki`, 210x the sequential Gymnasium loop"),
-        ({"problems": [{"problem": "zdt1", "speedup": 3.2, "speedup_compiled": 40.0, "hv_ratio": 1.001}]},
+        ({"problems": {"zdt1": {"speedup": 3.2, "speedup_compiled": 40.0, "hv_ratio": 1.001}}},
          "zdt1: 3.2x pymoo (40x compiled), hypervolume ratio 1.001"),
         ({"error_swarmjax_median": 0.01, "error_evosax_median": 0.02, "swarmjax_better_share": 0.8,
           "recovered_share": 1.0}, "median error 0.01 (evosax 0.02), better on 80.0 % of targets, recovered 100.0 %"),

@@ -25,6 +25,7 @@ def register(sub) -> None:
 def _runner(mod):
     def handler(args: argparse.Namespace) -> int:
         result = mod.run(args)
+        result["command"] = args.command_line
         if args.json:
             sys.stdout.write(dumps(result, indent=2) + "\n")
         return 0
