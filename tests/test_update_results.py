@@ -73,13 +73,20 @@ def test_a_run_folder_and_a_bench_output_become_one_row_each(tmp_path):
 
 def test_the_optional_report_parts_are_shown_when_present(tmp_path):
     comparison = {"codesign_minus_fixed": 0.052, "ci95": [0.011, 0.093], "seeds": 15}
-    folder = study(tmp_path, comparison=comparison, sensitivity={"range_m": 0.4}, decisions_per_episode=9.2)
+    sensitivity = {"range_m": 5000.0, "long_range_m": 15000.0, "range_15km_minus_5km": 0.061, "ci95": [0.04, 0.08],
+                   "along_5km_spread": 0.12}  # fmt: skip
+    decisions = {"codesign": 16.24, "fixed": 15.9}
+    folder = study(tmp_path, comparison=comparison, sensitivity=sensitivity, decisions_per_episode=decisions)
     report = json.loads((folder / "report.json").read_text())
-    report["fixed"]["selection"] = "best of the front"
+    design = {"search_speed": 0.965, "cruise_speed_mps": 27.84, "range_m": 5003.0}
+    report["fixed"]["selection"] = {"candidates": [design, design], "scores": [0.9, 0.932], "chosen": 1,
+                                    "talents": design}  # fmt: skip
     (folder / "report.json").write_text(json.dumps(report))
     [row] = table_rows(rebuild(tmp_path, folder)[0])
     assert "+5.2 points [1.1, 9.3], 15 seeds" in row
-    assert "fixed design: best of the front; sensitivity: range_m: 0.4; decisions per episode: 9.2" in row
+    assert "fixed design 0.96 / 27.8 m/s / 5.0 km, candidate 1 of 2 (greedy success 0.900, 0.932)" in row
+    assert "greedy success 15 km minus 5 km +0.061 [+0.040, +0.080], spread along the curve 0.120" in row
+    assert "decisions per episode codesign 16.2 / fixed 15.9" in row
 
 
 def test_no_input_leaves_the_tables_empty_and_a_foreign_file_is_refused(tmp_path, capsys):
