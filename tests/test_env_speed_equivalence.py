@@ -5,11 +5,11 @@
   narrower batch (``dynamics._run_batched``), picked by index; every environment must come out
   the same whatever the other environments of the batch and its place in it (the batch is
   replayed in another order; ``test_env_api`` compares a small batch with single environments).
-* Outcomes of random and greedy policies on the train and test banks are recorded from the plain
-  simulator without these fast paths (commit 7c7e7d3, JAX 0.10.2). With that JAX
-  version they must be reproduced exactly; with another one (whose random streams or float
-  rounding may differ) only up to noise. A bank that has been rebuilt since (its fingerprint
-  differs) is not compared.
+* Outcomes of random and greedy policies on the shipped train and test banks are recorded (JAX
+  0.10.2), a regression guard for the simulator as calibrated in ``docs/simulator.md``: with that
+  JAX version they must be reproduced exactly; with another one (whose random streams or float
+  rounding may differ) only up to noise. A bank rebuilt since (its fingerprint differs) is not
+  compared, and then the record is to be made again.
 """
 
 import hashlib
@@ -30,15 +30,14 @@ PER_GROUP = 64  # episodes per (bank, policy)
 GROUPS = (("train", "random"), ("train", "greedy"), ("test", "random"), ("test", "greedy"))
 MAX_DECISIONS = 120
 
-# Recorded with the pre-speed-up simulator (see the module doc): per group, successes, total
-# decisions, total ticks, sum of episode returns and of mission times.
+# Per group: successes, total decisions, total ticks, sum of episode returns and of mission times.
 RECORDED_JAX = "0.10.2"
-RECORDED_BANKS = {"train": "e48dc90f8c1efd0c", "test": "dd28ba70a4050904"}
+RECORDED_BANKS = {"train": "7cc81b36fecf1eb9", "test": "314e50d24fd33fa4"}
 RECORDED = {
-    ("train", "random"): (59, 723, 3543, 95.23805, 11326.81),
-    ("train", "greedy"): (62, 718, 3528, 107.57185, 11550.43),
-    ("test", "random"): (25, 584, 4676, -4.45482, 21215.76),
-    ("test", "greedy"): (45, 622, 5040, 39.50214, 23936.38),
+    ("train", "random"): (60, 1034, 5202, 101.62037, 8183.465),
+    ("train", "greedy"): (60, 1030, 5076, 108.71180, 7865.766),
+    ("test", "random"): (46, 945, 4891, 59.96444, 9629.211),
+    ("test", "greedy"): (55, 1004, 4989, 88.83274, 9993.984),
 }
 
 
