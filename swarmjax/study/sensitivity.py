@@ -24,6 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from swarmjax._compile import cpu_tuned_jit
 from swarmjax.env.baselines import greedy_policy
 from swarmjax.env.env import SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, TALENT_RANGE
@@ -91,9 +92,14 @@ def greedy_outcomes(
     """The greedy commander flying each of the ``M`` talent points, all on the same ``episodes``
     episodes (paired), in one program: ``success bool[M, episodes]`` and ``reward f32[M, episodes]``."""
     talents = jnp.asarray(talents, jnp.float32)
-    entrant = Entrant(lambda _pp, k, obs: greedy_policy(k, obs), seeds=talents.shape[0], talents=talents)
     same_episodes = jnp.broadcast_to(key, (talents.shape[0],) + key.shape)
-    (out,), _ = jax.jit(lambda keys: play(env, bank, [entrant], [keys], episodes))(same_episodes)
+
+    @cpu_tuned_jit
+    def run(talents, keys):  # the talents are an argument, not constants folded into the program
+        entrant = Entrant(lambda _pp, k, obs: greedy_policy(k, obs), seeds=talents.shape[0], talents=talents)
+        return play(env, bank, [entrant], [keys], episodes)
+
+    (out,), _ = run(talents, same_episodes)
     return {"success": np.asarray(out["success"], bool), "reward": np.asarray(out["reward"], np.float64)}
 
 
