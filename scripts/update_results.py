@@ -189,7 +189,18 @@ def bench_summary(result: dict) -> str:
     name = bench_name(result)
     if name == "train":
         text = f"{result['swarmjax_steps_per_s']:,.0f} training decisions/s"
-        for key, label in (("speedup", "SB3 with the same encoders"), ("speedup_vs_mlp", "SB3's MLP")):
+        if result.get("fraction_of_peak") is not None:
+            text += (
+                f", {result['flops_per_step'] / 1e6:,.1f} MFLOP each: {result['fraction_of_peak']:.0%} of the "
+                f"{result['peak_flops'] / 1e9:,.0f} GFLOP/s matmul peak (gradients alone "
+                f"{result['gradient_fraction_of_peak']:.0%})"
+            )
+        labels = (
+            ("speedup_best_vs_best", "SB3 with the same encoders, each at its best"),
+            ("speedup_one_device", "SB3, one device"),
+            ("speedup_vs_mlp", "SB3's MLP"),
+        )
+        for key, label in labels:
             if result.get(key) is not None:
                 low, high = result.get(f"{key}_range") or (None, None)
                 spread = f" (rounds {low:.1f}-{high:.1f}x)" if low is not None else ""

@@ -1,5 +1,7 @@
 """The SB3 reference network computes what swarmjax's GCAPCN computes (skipped without torch)."""
 
+import os
+
 import jax
 import numpy as np
 import pytest
@@ -29,13 +31,16 @@ def test_torch_gcapcn_matches_the_flax_encoder_with_the_same_weights():
     np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
 
 
-def test_sb3_timing_leaves_no_log_directories(tmp_path, monkeypatch):
-    import tempfile
+def test_sb3_is_timed_in_a_process_of_its_own_and_leaves_no_log_directories(tmp_path, monkeypatch):
+    from swarmjax.bench.sb3_process import Sb3Process
 
-    from swarmjax.bench.train import _sb3_timer
-    from swarmjax.train.config import preset
-
-    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3 puts a logger's default folder
-    timer, _ = _sb3_timer(preset("quick"), steps=64, network="mlp")
-    assert timer() > 0
+    monkeypatch.setenv("TMPDIR", str(tmp_path))  # where SB3 puts a logger's default folder
+    sb3 = Sb3Process("quick", steps=64)
+    try:
+        assert sb3.error is None and set(sb3.notes) == {"gcapcn", "mlp"}
+        assert sb3.timer("mlp")() > 0
+        assert sb3.proc.pid != os.getpid()
+    finally:
+        sb3.close()
+    assert sb3.proc.returncode == 0
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith("SB3-")] == []

@@ -363,3 +363,20 @@ def test_kickstarting_pulls_the_policy_to_the_greedy_order():
     assert ce[-1] < 0.5 * ce[0]  # the toy's greedy order is its goal, which the teacher shows at once
     plain = jax.jit(make_train(TINY.replace(total_steps=TINY.batch_size * 4), ToyEnv(), decode=stand_in_decode))
     assert "teacher_ce" not in plain(jax.random.PRNGKey(0))[1]  # the paper's loss, unchanged
+
+
+# --------------------------------------------------------------------------- the roofline's count
+
+
+def test_update_arithmetic_multiplies_the_pieces_out():
+    from swarmjax.bench.roofline import update_arithmetic
+
+    trainer = make_trainer(TINY, ToyEnv(), decode=stand_in_decode)
+    state = trainer.init(jax.random.PRNGKey(0))
+    counted = update_arithmetic(trainer, state, jax.random.PRNGKey(1))
+    assert (counted.forward_passes, counted.gradient_steps, counted.steps) == (9, 4, 256)
+    assert counted.per_step == pytest.approx((9 * counted.forward_flops + 4 * counted.gradient_flops) / 256)
+    # A minibatch of 128 transitions: its gradient is the forward pass of those and about twice
+    # that again for the backward pass (plus the optimiser), per observation.
+    per_observation = counted.forward_flops / TINY.num_envs
+    assert 2.5 * per_observation < counted.gradient_flops / 128 < 4.5 * per_observation

@@ -39,8 +39,9 @@ def study(tmp_path, name="quick", **extra):
 
 TRAIN_BENCH = {
     "preset": "quick", "rounds": 5, "swarmjax_steps_per_s": 41234.5, "codesign_steps_per_s": 40000.0,
-    "codesign_2_devices_steps_per_s": 41234.5, "speedup": 34.7, "speedup_range": [30.1, 38.0],
-    "speedup_vs_mlp": None, "device": DEVICE,
+    "codesign_2_devices_steps_per_s": 41234.5, "speedup_best_vs_best": 34.7,
+    "speedup_best_vs_best_range": [30.1, 38.0], "speedup_vs_mlp": None, "device": DEVICE,
+    "flops_per_step": 4.8e6, "fraction_of_peak": 0.14, "peak_flops": 3.1e11, "gradient_fraction_of_peak": 0.2,
 }  # fmt: skip
 
 
@@ -65,7 +66,8 @@ def test_a_run_folder_and_a_bench_output_become_one_row_each(tmp_path):
     command = f"swarmjax codesign --preset quick --seeds 3 --episodes 250 --set lr=0.0005 --out {folder}"
     assert f"`{command}`" in row
     [row] = table_rows(benchmarks)
-    assert "41,234 training decisions/s; 34.7x SB3 with the same encoders (rounds 30.1-38.0x)" in row
+    assert "41,234 training decisions/s, 4.8 MFLOP each: 14% of the 310 GFLOP/s matmul peak" in row
+    assert "34.7x SB3 with the same encoders, each at its best (rounds 30.1-38.0x)" in row
     assert "SB3's MLP" not in row  # a contender that did not run is left out
     assert "`swarmjax bench train --json --preset quick --rounds 5 --devices 2`" in row
     assert f"Rebuilt by `python scripts/update_results.py {folder} {bench}`" in results

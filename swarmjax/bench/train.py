@@ -4,8 +4,16 @@ swarmjax's number counts everything one ``update`` does: the ``vmap``-ped rollou
 minibatch epochs, measured after compilation on an already-running batch of environments. The env
 share is the time of the same rollout with random actions and no network, over the time of a
 whole update. Stable-Baselines3 PPO (the paper's library) trains on the Gymnasium adapter, one
-environment in a Python loop, twice: with the paper's GCAPCN encoders at the preset's sizes and
-swarmjax's epochs and minibatch size (the like-for-like ratio), and with SB3's default MLP.
+environment in a Python loop, in a process of its own (:mod:`swarmjax.bench.sb3_process`), twice:
+with the paper's GCAPCN encoders at the preset's sizes and swarmjax's epochs and minibatch size
+(the like-for-like ratio), and with SB3's default MLP. The headline ratio,
+``speedup_best_vs_best``, takes each side in its own best configuration: swarmjax on one device or
+``--devices``, whichever trains faster in the round, against SB3 in its plain process.
+
+The roofline (:mod:`swarmjax.bench.roofline`): XLA's count of the network's FLOPs per env step
+(rollout forward passes and minibatch gradients), a float32 matmul peak measured in this process
+on its devices, the fraction of that peak training reaches (and its gradients alone reach), and
+the time 3M env steps could not go under at the peak.
 
 Every contender is timed once per round, in turn, for ``--rounds`` rounds: this machine's speed
 drifts by up to 2x over minutes, so a ratio is taken within a round and the median over rounds
@@ -21,6 +29,7 @@ from typing import Any, Callable
 import jax
 
 from swarmjax.bench.common import block, device_info, interleave, paired_ratios
+from swarmjax.bench.roofline import PAPER_STEPS
 from swarmjax.devices import use_devices
 from swarmjax.errors import SwarmjaxError
 
@@ -92,81 +101,39 @@ class _RolloutTimer:
         return self.steps / (time.perf_counter() - t0)
 
 
-def _sb3_timer(config, steps: int, network: str) -> tuple[Callable[[], float] | None, str]:
-    """A timer of SB3 PPO steps/s on the Gymnasium adapter (one call: ``steps`` timesteps), and its note.
-
-    ``network="gcapcn"``: the paper's GCAPCN encoders (:mod:`swarmjax.bench.sb3_gcapcn`) at the
-    preset's sizes, with swarmjax's epochs and minibatch size, so that only the implementation
-    differs. ``"mlp"``: SB3's defaults (a 64-64 MLP, 10 epochs of minibatches of 64).
-    """
-    try:
-        import stable_baselines3  # noqa: F401
-        import torch  # noqa: F401
-    except ImportError:
-        return None, "stable-baselines3 not installed: pip install 'swarmjax[sb3]' (torch==2.13.0)"
-    try:
-        from swarmjax.env.gym import SwarmGymEnv
-    except ImportError as err:
-        return None, f"the Gymnasium adapter is not available: {err}"
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.logger import Logger
-
-    n_steps = min(steps, 2048)
-    if network == "gcapcn":
-        from swarmjax.bench.sb3_gcapcn import GcapcnExtractor
-
-        net = config.network
-        sizes = {"width": net.width, "moments": net.moments, "hops": net.hops}
-        kwargs = {
-            "policy_kwargs": {
-                "features_extractor_class": GcapcnExtractor, "features_extractor_kwargs": sizes, "net_arch": []
-            },
-            "n_epochs": config.update_epochs,
-            "batch_size": min(config.minibatch_size, n_steps),
-        }
-        note = (
-            f"SB3 PPO, GCAPCN encoders h={net.width}, {config.update_epochs} epochs, one env (the Gymnasium adapter)"
-        )
-    else:
-        kwargs = {"batch_size": 64}
-        note = "SB3 PPO, default MultiInputPolicy (64-64 MLP), 10 epochs, one env (the Gymnasium adapter)"
-    model = PPO("MultiInputPolicy", SwarmGymEnv(), n_steps=n_steps, verbose=0, device="cpu", **kwargs)
-    # Without a logger of its own, every learn() call makes SB3 create an empty SB3-<time> directory in /tmp.
-    model.set_logger(Logger(folder=None, output_formats=[]))
-    model.learn(total_timesteps=64)  # builds everything once
-
-    def once() -> float:
-        t0 = time.perf_counter()
-        model.learn(total_timesteps=steps, reset_num_timesteps=True)
-        return steps / (time.perf_counter() - t0)
-
-    return once, note
-
-
 def run(args) -> dict:
+    from swarmjax.bench.roofline import GradientTimer, matmul_peak, update_arithmetic
+    from swarmjax.bench.sb3_process import Sb3Process
     from swarmjax.train.config import preset
     from swarmjax.train.run import build_env, talent_space
 
     if args.devices < 1 or args.updates < 1 or args.sb3_steps < 1 or args.rounds < 1:
         raise SwarmjaxError("--devices, --updates, --sb3-steps and --rounds must be at least 1")
     use_devices(args.devices)  # before anything starts JAX
-    env = build_env(None)
-    timers: dict[str, Callable[[], float]] = {}
-    configs = {mode: preset(args.preset, mode=mode) for mode in ("codesign", "fixed")}
-    configs = {mode: c.replace(total_steps=c.batch_size * args.updates) for mode, c in configs.items()}
-    for mode, config in configs.items():
-        timers[mode] = _TrainingTimer(config, env, talent_space(config), args.updates)
-    timers["env_only"] = _RolloutTimer(env, configs["codesign"], timers["codesign"].state)
-    multi = f"codesign_{args.devices}_devices"
-    if args.devices > 1:
-        config = configs["codesign"]
-        timers[multi] = _TrainingTimer(config, env, talent_space(config), args.updates, args.devices)
-    notes = {}
-    for name, network in (("sb3", "gcapcn"), ("sb3_mlp", "mlp")):
-        timer, notes[name] = _sb3_timer(preset(args.preset), args.sb3_steps, network)
-        if timer is not None:
-            timers[name] = timer
-    rates = interleave(timers, args.rounds)
+    # SB3 first, so that its process is built while this one compiles (and its JAX sees none of ours).
+    sb3 = Sb3Process(args.preset, args.sb3_steps)
+    try:
+        env = build_env(None)
+        timers: dict[str, Callable[[], float]] = {}
+        configs = {mode: preset(args.preset, mode=mode) for mode in ("codesign", "fixed")}
+        configs = {mode: c.replace(total_steps=c.batch_size * args.updates) for mode, c in configs.items()}
+        for mode, config in configs.items():
+            timers[mode] = _TrainingTimer(config, env, talent_space(config), args.updates)
+        training = timers["codesign"]
+        one_seed = jax.tree.map(lambda x: x[0], training.state)
+        arithmetic = update_arithmetic(training.compiled.trainer, one_seed, jax.random.PRNGKey(1))
+        timers["env_only"] = _RolloutTimer(env, configs["codesign"], training.state)
+        timers["gradients_only"] = GradientTimer(training.compiled.trainer, one_seed, jax.random.PRNGKey(1))
+        multi = f"codesign_{args.devices}_devices"
+        if args.devices > 1:
+            config = configs["codesign"]
+            timers[multi] = _TrainingTimer(config, env, talent_space(config), args.updates, args.devices)
+        if sb3.error is None:
+            timers["sb3"], timers["sb3_mlp"] = sb3.timer("gcapcn"), sb3.timer("mlp")
+        peak = matmul_peak()
+        rates = interleave(timers, args.rounds)
+    finally:
+        sb3.close()
     # Per round, swarmjax's rate is its best way of training (one device or several).
     best = [max(pair) for pair in zip(rates["codesign"], rates.get(multi, rates["codesign"]))]
     config = configs["codesign"]
@@ -181,17 +148,46 @@ def run(args) -> dict:
     env_share = paired_ratios(rates["codesign"], rates["env_only"])
     result["env_fraction"] = env_share["median"]
     result["network_fraction"] = 1.0 - env_share["median"]
-    result["paper_3M_steps_s"] = 3_000_000 / result["swarmjax_steps_per_s"]
-    for name, key in (("sb3", "speedup"), ("sb3_mlp", "speedup_vs_mlp")):
-        result[f"{name}_note"] = notes[name]
-        ratios = paired_ratios(best, rates[name]) if name in rates else None
+    result["paper_3M_steps_s"] = PAPER_STEPS / result["swarmjax_steps_per_s"]
+    result.update(_roofline(arithmetic, peak, result))
+    result["sb3_error"] = sb3.error
+    for name, network in (("sb3", "gcapcn"), ("sb3_mlp", "mlp")):
+        result[f"{name}_note"] = sb3.notes.get(network, sb3.error)
+        result.setdefault(f"{name}_steps_per_s", None)
+    # The headline: each side in its own best configuration and process. Beside it, one device
+    # against SB3, and the ratio to SB3's default (cheaper) network.
+    for key, ours, theirs in (
+        ("speedup_best_vs_best", best, "sb3"),
+        ("speedup_one_device", rates["codesign"], "sb3"),
+        ("speedup_vs_mlp", best, "sb3_mlp"),
+    ):
+        ratios = paired_ratios(ours, rates[theirs]) if theirs in rates else None
         result[key] = None if ratios is None else ratios["median"]
         result[f"{key}_range"] = None if ratios is None else [ratios["min"], ratios["max"]]
-        result.setdefault(f"{name}_steps_per_s", None)
     result["device"] = device_info()
     if not args.json:
         _print(result)
     return result
+
+
+def _roofline(arithmetic, peak: dict, result: dict) -> dict[str, Any]:
+    """The update's arithmetic against the measured peak (:mod:`swarmjax.bench.roofline`)."""
+    achieved = arithmetic.per_step * result["swarmjax_steps_per_s"]
+    gradients = arithmetic.gradient_per_step * result["gradients_only_steps_per_s"]
+    return {
+        "flops_per_step": arithmetic.per_step,
+        "flops_per_step_rollout": arithmetic.rollout_per_step,
+        "flops_per_step_gradients": arithmetic.gradient_per_step,
+        "flops_forward_pass": arithmetic.forward_flops,
+        "flops_minibatch_gradient": arithmetic.gradient_flops,
+        "peak_flops": peak["flops"],
+        "peak_note": f"float32 {peak['size']}x{peak['size']} matmul on {peak['devices']} device(s), best call",
+        "achieved_flops": achieved,
+        "fraction_of_peak": achieved / peak["flops"],
+        "gradient_flops_per_s": gradients,
+        "gradient_fraction_of_peak": gradients / peak["flops"],
+        "paper_3M_steps_floor_s": PAPER_STEPS * arithmetic.per_step / peak["flops"],
+    }
 
 
 def _print(result: dict) -> None:
@@ -202,8 +198,23 @@ def _print(result: dict) -> None:
         if result[f"{name}_steps_per_s"] is None:
             print(f"{name + '_steps_per_s':>32}: n/a")
     print(f"{'env share of time':>32}: {result['env_fraction']:.0%}")
-    print(f"{'paper 3M steps':>32}: {result['paper_3M_steps_s'] / 60:.1f} min (paper: 160 h)")
-    labels = (("speedup", "sb3_note", "vs SB3 (same network)"), ("speedup_vs_mlp", "sb3_mlp_note", "vs SB3 (its MLP)"))
+    keys = ("flops_per_step", "flops_per_step_rollout", "flops_per_step_gradients")
+    mflops = {key: result[key] / 1e6 for key in keys}
+    print(
+        f"{'network FLOPs per env step':>32}: {mflops['flops_per_step']:,.2f} M (rollout "
+        f"{mflops['flops_per_step_rollout']:,.2f} M, gradients {mflops['flops_per_step_gradients']:,.2f} M)"
+    )
+    print(f"{'measured peak':>32}: {result['peak_flops'] / 1e9:,.0f} GFLOP/s ({result['peak_note']})")
+    print(f"{'training':>32}: {result['achieved_flops'] / 1e9:,.1f} GFLOP/s, {result['fraction_of_peak']:.0%} of peak")
+    print(f"{'gradients alone':>32}: {result['gradient_flops_per_s'] / 1e9:,.1f} GFLOP/s, "
+          f"{result['gradient_fraction_of_peak']:.0%} of peak")
+    print(f"{'paper 3M steps':>32}: {result['paper_3M_steps_s'] / 60:.1f} min "
+          f"(at peak: {result['paper_3M_steps_floor_s'] / 60:.1f} min; paper: 160 h)")
+    labels = (
+        ("speedup_best_vs_best", "sb3_note", "vs SB3, each at its best"),
+        ("speedup_one_device", "sb3_note", "vs SB3, one device"),
+        ("speedup_vs_mlp", "sb3_mlp_note", "vs SB3 (its MLP)"),
+    )
     for key, note_key, label in labels:
         value, span = result[key], result[f"{key}_range"]
         text = f"n/a ({result[note_key]})" if value is None else f"{value:.0f}x (rounds {span[0]:.0f}-{span[1]:.0f}x)"

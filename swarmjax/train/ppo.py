@@ -173,6 +173,11 @@ class Trainer:
             ``codesign`` (``bool[]``, may be traced) the config's mode.
         update: ``TrainState -> (TrainState, metrics)``: one rollout and PPO update.
         talents_of: ``TrainState -> f32[3]`` the deterministic (testing-phase) talents.
+        rollout: ``(TrainState, key) -> (Runner, Transition [T, E])``: the update's rollout.
+        minibatch_step: ``((params, opt_state), Batch, teacher_weight) -> ((params, opt_state),
+            stats)``: one clipped-PPO gradient and optimiser step, ``update_epochs x
+            num_minibatches`` of which follow each rollout. With ``rollout`` these are the pieces
+            whose arithmetic ``swarmjax bench train`` counts.
     """
 
     config: TrainConfig
@@ -180,6 +185,8 @@ class Trainer:
     init: Callable[..., TrainState]
     update: Callable[[TrainState], tuple[TrainState, dict]]
     talents_of: Callable[[TrainState], jnp.ndarray]
+    rollout: Callable[[TrainState, jax.Array], tuple[Runner, Transition]]
+    minibatch_step: Callable[..., tuple[tuple[Any, Any], dict]]
 
     def update_chunk(self, state: TrainState, num_updates: int) -> tuple[TrainState, dict]:
         """``num_updates`` updates in one ``lax.scan``; metrics stacked on a leading axis."""
@@ -425,7 +432,15 @@ def make_trainer(
         metrics["talent_std"] = jnp.where(state.codesign, jnp.exp(talent_head(state.params).log_std), 0.0)
         return metrics
 
-    return Trainer(config=config, network=network, init=init, update=update, talents_of=talents_of)
+    return Trainer(
+        config=config,
+        network=network,
+        init=init,
+        update=update,
+        talents_of=talents_of,
+        rollout=rollout,
+        minibatch_step=sgd_step,
+    )
 
 
 #: Episode facts the environment reports at a last step, averaged over the episodes that ended.

@@ -1,0 +1,181 @@
+"""How close PPO training runs to the machine's limit: the update's arithmetic and a matmul peak.
+
+The network's share of an update is arithmetic: every env step costs one forward pass of the
+network in the rollout, and every transition enters ``update_epochs`` minibatch gradients. XLA's
+cost analysis counts the floating-point operations of a compiled program, but it counts the body
+of a ``lax.scan`` once whatever its length, so the update is counted piece by piece on programs
+without loops, then multiplied out:
+
+* one forward pass of the network over the ``E`` environments of the batch (the rollout runs
+  ``T`` of them, and one more for the value of the last observation);
+* one minibatch gradient with its optimiser step (``update_epochs x num_minibatches`` of them).
+
+Per env step that is ``forward (T + 1) / (E T) + gradient epochs minibatches / (E T)``. The
+simulator's arithmetic is not in the count (its work is lookups and comparisons on small tables,
+not floating-point products), so the fraction of the peak below is the network's.
+
+The peak is what the same process reaches on its devices with a large float32 matmul
+(``size x size``, one per device at once, best of several): the rate a well-shaped dense product
+gets on this machine, against which the network's many small products are measured.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from swarmjax._compile import cpu_tuned_jit
+from swarmjax.bench.common import block
+
+#: The steps of the paper's training run (paper §5.B: 3M decisions).
+PAPER_STEPS = 3_000_000
+
+
+def program_flops(fn, *args: Any) -> float:
+    """Floating-point operations XLA's cost analysis counts in ``jax.jit(fn)(*args)``.
+
+    ``args`` may be arrays or ``jax.ShapeDtypeStruct``: nothing runs. A ``lax.scan`` or
+    ``while_loop`` in ``fn`` is counted once, not once per iteration.
+    """
+    cost = jax.jit(fn).lower(*args).compile().cost_analysis()
+    if isinstance(cost, (list, tuple)):  # one entry per program in some jax versions
+        cost = cost[0] if cost else None
+    flops = (cost or {}).get("flops")
+    if not flops or flops < 0:
+        raise RuntimeError(f"XLA reports no FLOP count on the {jax.default_backend()} backend")
+    return float(flops)
+
+
+def matmul_peak(size: int = 2048, repeat: int = 5) -> dict[str, Any]:
+    """Best float32 matmul rate of this process's devices, all at once.
+
+    Each device multiplies a ``size x size`` pair of its own (a batched matmul sharded over the
+    devices: no communication), ``repeat`` times after a warm-up; the best call gives the peak.
+    On a CPU it is measured compiled both ways swarmjax compiles (XLA's defaults and
+    :func:`~swarmjax._compile.cpu_tuned_jit`'s options) and the faster kept.
+
+    Returns:
+        ``{"flops": FLOP/s, "size", "devices", "seconds": best call}``.
+    """
+    devices = jax.devices()
+    mesh = Mesh(np.array(devices), ("d",))
+    sharding = NamedSharding(mesh, PartitionSpec("d"))
+    k_a, k_b = jax.random.split(jax.random.PRNGKey(0))
+    shape = (len(devices), size, size)
+    a = jax.device_put(jax.random.normal(k_a, shape, jnp.float32), sharding)
+    b = jax.device_put(jax.random.normal(k_b, shape, jnp.float32), sharding)
+    product = lambda x, y: jnp.einsum("dij,djk->dik", x, y)  # noqa: E731
+    best = float("inf")
+    for compiled in (jax.jit(product, out_shardings=sharding), cpu_tuned_jit(product, out_shardings=sharding)):
+        block(compiled(a, b))
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            block(compiled(a, b))
+            best = min(best, time.perf_counter() - t0)
+    return {"flops": 2.0 * size**3 * len(devices) / best, "size": size, "devices": len(devices), "seconds": best}
+
+
+@dataclasses.dataclass(frozen=True)
+class UpdateArithmetic:
+    """FLOPs of one PPO update's network work, counted by XLA (module docstring).
+
+    Attributes:
+        forward_flops: one forward pass over the batch's ``num_envs`` observations.
+        gradient_flops: one minibatch gradient and optimiser step.
+        forward_passes: forward passes per update (``num_steps + 1``).
+        gradient_steps: minibatch steps per update (``update_epochs x num_minibatches``).
+        steps: env steps per update (``num_envs x num_steps``).
+    """
+
+    forward_flops: float
+    gradient_flops: float
+    forward_passes: int
+    gradient_steps: int
+    steps: int
+
+    @property
+    def rollout_per_step(self) -> float:
+        """Forward-pass FLOPs per env step."""
+        return self.forward_flops * self.forward_passes / self.steps
+
+    @property
+    def gradient_per_step(self) -> float:
+        """Gradient FLOPs per env step."""
+        return self.gradient_flops * self.gradient_steps / self.steps
+
+    @property
+    def per_step(self) -> float:
+        """The network's FLOPs per env step of training."""
+        return self.rollout_per_step + self.gradient_per_step
+
+
+def minibatch_of(trainer, state, key: jax.Array):
+    """A real minibatch-sized :class:`~swarmjax.train.ppo.Batch` of one seed's ``state``: one rollout
+    from it, its advantages, the first ``minibatch`` transitions. Returns ``(batch, minibatches)``
+    with ``minibatches`` the whole rollout split as an epoch splits it (leading axis
+    ``num_minibatches``)."""
+    from swarmjax.train.ppo import Batch, gae
+
+    config = trainer.config
+    _, traj = jax.jit(trainer.rollout)(state, key)
+    advantage, target = gae(traj.reward, traj.value, traj.value[-1], traj.cont, config.gamma, config.gae_lambda)
+    flat = jax.tree.map(lambda x: x.reshape(-1, *x.shape[2:]), Batch(traj, advantage, target))
+    split = jax.tree.map(lambda x: x.reshape(config.num_minibatches, -1, *x.shape[1:]), flat)
+    return jax.tree.map(lambda x: x[0], split), split
+
+
+def update_arithmetic(trainer, state, key: jax.Array) -> UpdateArithmetic:
+    """Count the network's FLOPs in one update of ``trainer`` (one seed's ``state``)."""
+    config = trainer.config
+    batch, _ = minibatch_of(trainer, state, key)
+    undecided = state.runner.first & state.codesign
+
+    def forward(params, obs, undecided):
+        logits, value, _ = trainer.network.apply(params, obs, undecided)
+        return logits, value
+
+    def gradient(carry, batch):
+        return trainer.minibatch_step(carry, batch, jnp.zeros(()))
+
+    return UpdateArithmetic(
+        forward_flops=program_flops(forward, state.params, state.runner.obs, undecided),
+        gradient_flops=program_flops(gradient, (state.params, state.opt_state), batch),
+        forward_passes=config.num_steps + 1,
+        gradient_steps=config.update_epochs * config.num_minibatches,
+        steps=config.num_envs * config.num_steps,
+    )
+
+
+class GradientTimer:
+    """One timed call = the minibatch steps of one update (``update_epochs`` passes over a real
+    rollout's minibatches), compiled as training compiles its chunk; returns env steps/s as if an
+    update were its gradients alone (the update's env steps over the call's seconds).
+
+    Times :attr:`UpdateArithmetic.gradient_per_step` gives the gradient part's FLOP/s.
+    """
+
+    def __init__(self, trainer, state, key: jax.Array):
+        _, minibatches = minibatch_of(trainer, state, key)
+        epochs = trainer.config.update_epochs
+
+        def steps(carry, minibatches):
+            def epoch(carry, _):
+                return jax.lax.scan(lambda c, b: trainer.minibatch_step(c, b, jnp.zeros(())), carry, minibatches)
+
+            return jax.lax.scan(epoch, carry, None, length=epochs)[0]
+
+        self.program = cpu_tuned_jit(steps)
+        self.minibatches = minibatches
+        self.steps = trainer.config.num_envs * trainer.config.num_steps
+        self.carry = block(self.program((state.params, state.opt_state), minibatches))  # compiles
+
+    def __call__(self) -> float:
+        t0 = time.perf_counter()
+        self.carry = block(self.program(self.carry, self.minibatches))
+        return self.steps / (time.perf_counter() - t0)
