@@ -64,3 +64,23 @@ def test_top_level_names_resolve_lazily():
     assert {"make", "rollout", "load_policy", "default_pareto", "decode", "finalize"} <= set(dir(swarmjax))
     with pytest.raises(AttributeError):
         swarmjax.nonexistent  # noqa: B018
+
+
+def test_a_map_file_is_opened_once_however_many_set_ups_name_it(tmp_path, monkeypatch):
+    """What a study does: check the map up front, then set up each stage's environment from its
+    path. The file is read once; a rewritten file is read again."""
+    import swarmjax.maps
+    from swarmjax.maps import open_map, save_map
+
+    loads = []
+    load_map = swarmjax.maps.load_map
+    monkeypatch.setattr(swarmjax.maps, "load_map", lambda path: loads.append(path) or load_map(path))
+    path = tmp_path / "city.npz"
+    save_map(path, *procedural_city(2))
+    city, _ = open_map(str(path))
+    for _ in range(2):
+        env, _ = swarmjax.make(path, "sample")
+        assert env.city is city
+    assert open_map(tmp_path / "." / "city.npz")[0] is city and len(loads) == 1
+    save_map(path, *procedural_city(3))
+    assert open_map(path)[0] is not city and len(loads) == 2

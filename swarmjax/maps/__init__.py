@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from swarmjax.maps.citymap import ATTRIBUTION_OSM, CityMap, MapInfo, load_map, save_map, validate_map
 
@@ -38,7 +39,7 @@ def embedded_map(name: str) -> tuple[CityMap, MapInfo]:
 
     if name not in EMBEDDED:
         raise SwarmjaxError(f"unknown embedded map {name!r}; choose one of {', '.join(EMBEDDED)} or give a .npz path")
-    return load_map(files("swarmjax.maps") / "data" / EMBEDDED[name])
+    return _open_file(files("swarmjax.maps") / "data" / EMBEDDED[name])
 
 
 def default_map() -> tuple[CityMap, MapInfo]:
@@ -47,9 +48,35 @@ def default_map() -> tuple[CityMap, MapInfo]:
 
 
 def open_map(spec: str | os.PathLike | None) -> tuple[CityMap, MapInfo]:
-    """What a ``--map`` option names: ``None`` for the default, an :data:`EMBEDDED` name, or a path."""
+    """What a ``--map`` option names: ``None`` for the default, an :data:`EMBEDDED` name, or a path.
+
+    A file is read, decompressed and validated once per process and shared after (a map and its
+    info are immutable), so the stages of a study, which each set up their environments from the
+    map's name or path, open it once between them; a file rewritten since is read again.
+    """
     if spec is None:
         return default_map()
     if isinstance(spec, str) and spec in EMBEDDED:
         return embedded_map(spec)
-    return load_map(spec)
+    return _open_file(spec)
+
+
+#: Opened maps kept per process, by file (resolved path, modification time, size); the oldest goes first.
+_OPENED: dict[tuple[str, int, int], tuple[CityMap, MapInfo]] = {}
+_OPENED_MAX = 8
+
+
+def _open_file(path) -> tuple[CityMap, MapInfo]:
+    """:func:`load_map` of ``path``, or what it returned for the same, unchanged file before."""
+    p = Path(path)
+    try:
+        stat = p.stat()
+    except OSError:
+        return load_map(p)  # which says what is wrong with the path
+    key = (str(p.resolve()), stat.st_mtime_ns, stat.st_size)
+    if key not in _OPENED:
+        opened = load_map(p)
+        while len(_OPENED) >= _OPENED_MAX:
+            del _OPENED[next(iter(_OPENED))]
+        _OPENED[key] = opened
+    return _OPENED[key]
