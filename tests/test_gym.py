@@ -81,3 +81,10 @@ def test_vector_env_matches_the_single_env_step_for_step(setup, gym_env):
                 assert np.isclose(outcome[0][i], mine[0], atol=1e-5) and outcome[1][i] == mine[1], (i, t)
             for name, x in obs.items():
                 np.testing.assert_allclose(vec_obs[name][i], x, rtol=1e-5, atol=1e-5, err_msg=f"{name} {i} {t}")
+
+
+def test_the_vector_env_takes_the_two_autoreset_modes_it_implements():
+    from swarmjax.errors import SwarmjaxError
+
+    with pytest.raises(SwarmjaxError, match="NextStep or SameStep"):
+        SwarmVectorEnv(2, autoreset_mode=gym.vector.AutoresetMode.DISABLED)

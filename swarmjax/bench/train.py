@@ -103,7 +103,7 @@ def _sb3_timer(config, steps: int, network: str) -> tuple[Callable[[], float] | 
         import stable_baselines3  # noqa: F401
         import torch  # noqa: F401
     except ImportError:
-        return None, "stable-baselines3 not installed: pip install 'swarmjax[sb3]' (torch==2.13.0)"
+        return None, "stable-baselines3 not installed: pip install 'swarmjax[sb3]' (torch's CPU wheel skips CUDA)"
     try:
         from swarmjax.env.gym import SwarmGymEnv
     except ImportError as err:

@@ -13,7 +13,8 @@ Observations are a ``Dict`` of the :class:`~swarmjax.env.types.Observation` fiel
 returns the valid actions (the sb3-contrib ``MaskablePPO`` convention); an invalid action is
 replaced by the first valid one, as in :meth:`SwarmEnv.step`. Each call of the single env crosses
 from Python to a jitted step and back, which makes it the sequential baseline of
-``swarmjax bench env``; the vector env crosses once per batch.
+``swarmjax bench env``; the vector env crosses once per batch. Stable-Baselines3 takes the single
+env as it is and the vector env through :class:`swarmjax.env.sb3.SwarmSB3VecEnv`.
 
 Seeding follows Gymnasium: ``reset(seed=s)`` makes the episodes reproducible, ``seed=None`` on
 the first reset draws fresh entropy, and sub-environment ``i`` of a vector env reset with seed
@@ -133,14 +134,20 @@ class SwarmGymEnv(gym.Env):
 class SwarmVectorEnv(gym.vector.VectorEnv):
     """``num_envs`` environments stepped as one ``vmap``-ped, jitted batch.
 
-    Sub-environments reset themselves on the step after their episode ends (Gymnasium's
-    ``NEXT_STEP`` autoreset: that step ignores its action and returns the new episode's first
-    observation, reward 0, not terminated). A finished episode's ``success``, ``survival``,
-    ``time_s`` and ``return`` are in ``infos`` with Gymnasium's ``_name`` masks.
+    Sub-environments reset themselves when their episode ends, in one of Gymnasium's two autoreset
+    modes. ``NEXT_STEP`` (the default): on the step after; that step ignores its action and
+    returns the new episode's first observation, reward 0, not terminated, and a finished
+    episode's ``success``, ``survival``, ``time_s`` and ``return`` are in ``infos`` with
+    Gymnasium's ``_name`` masks. ``SAME_STEP`` (what Stable-Baselines3 expects, see
+    :mod:`swarmjax.env.sb3`): on the step that ends the episode, which returns the new episode's
+    first observation, and puts the last one in ``infos["final_obs"]`` and the outcome in
+    ``infos["final_info"]``, as Gymnasium's ``SyncVectorEnv`` does.
 
     Args:
         num_envs: environments in the batch.
         city, config, generator, params: as :class:`SwarmGymEnv`.
+        autoreset_mode: ``NEXT_STEP`` or ``SAME_STEP`` (a ``gymnasium.vector.AutoresetMode`` or
+            its value).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
@@ -152,11 +159,18 @@ class SwarmVectorEnv(gym.vector.VectorEnv):
         config: EnvConfig = EnvConfig(),
         generator=None,
         params=None,
+        autoreset_mode: gym.vector.AutoresetMode | str = gym.vector.AutoresetMode.NEXT_STEP,
     ):
         from swarmjax.errors import SwarmjaxError
 
         if num_envs < 1:
             raise SwarmjaxError(f"a vector env needs at least one environment, got {num_envs}")
+        modes = (gym.vector.AutoresetMode.NEXT_STEP, gym.vector.AutoresetMode.SAME_STEP)
+        if autoreset_mode not in (*modes, *(m.value for m in modes)):
+            raise SwarmjaxError(f"autoreset_mode must be NextStep or SameStep, got {autoreset_mode!r}")
+        self.autoreset_mode = gym.vector.AutoresetMode(autoreset_mode)
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
+        same_step = self.autoreset_mode is gym.vector.AutoresetMode.SAME_STEP
         self.env, self.params = _simulator(city, config, generator, params)
         self.num_envs = num_envs
         self.single_observation_space = _observation_space(self.env)
@@ -169,13 +183,22 @@ class SwarmVectorEnv(gym.vector.VectorEnv):
             keys, sub = jnp.moveaxis(split(keys), 1, 0)
             return keys, *jax.vmap(env.reset, in_axes=(0, None))(sub, params)
 
+        def pick(where, a, b):
+            """Per environment: ``a`` where ``where``, else ``b``."""
+            return jax.tree.map(lambda x, y: jnp.where(where.reshape(-1, *[1] * (x.ndim - 1)), x, y), a, b)
+
         def step(keys, state, actions, autoreset, params):
+            """The keys, states, time steps and observations after one step; an environment in
+            ``autoreset`` (``NEXT_STEP``) or one whose episode this step ends (``SAME_STEP``)
+            starts its next episode instead."""
             stepped, ts = jax.vmap(env.step)(state, actions)
             new_keys, fresh, fresh_ts = reset(keys, params)
-            pick = lambda a, b: jax.tree.map(  # noqa: E731 - per environment: the reset or the step
-                lambda x, y: jnp.where(autoreset.reshape(-1, *[1] * (x.ndim - 1)), x, y), a, b
-            )
-            return pick(new_keys, keys), pick(fresh, stepped), pick(fresh_ts, ts)
+            if same_step:  # the time step tells how the episode ended, the observation starts the next one
+                ended = ts.last()
+                first = pick(ended, fresh_ts.observation, ts.observation)
+                return pick(ended, new_keys, keys), pick(ended, fresh, stepped), ts, first
+            ts = pick(autoreset, fresh_ts, ts)
+            return pick(autoreset, new_keys, keys), pick(autoreset, fresh, stepped), ts, ts.observation
 
         self._reset_all, self._step_all = jax.jit(reset), jax.jit(step)
         self._keys = None
@@ -201,20 +224,30 @@ class SwarmVectorEnv(gym.vector.VectorEnv):
 
     def step(self, actions):
         autoreset = self._autoreset.copy()
-        self._keys, self._state, ts = self._step_all(
+        self._keys, self._state, ts, observation = self._step_all(
             self._keys, self._state, jnp.asarray(actions, jnp.int32), jnp.asarray(autoreset), self.params
         )
-        obs = _convert(ts.observation)
+        obs = _convert(observation)
         self._mask = obs["action_mask"]
         terminated = np.asarray(ts.last()) & ~autoreset
         rewards = np.where(autoreset, 0.0, np.asarray(ts.reward, np.float64))
         infos = {}
         if terminated.any():
             extras = jax.device_get(ts.extras)
+            outcome = {}
             for name in ("success", "survival", "time_s", "return"):
-                infos[name] = np.where(terminated, np.asarray(extras[name]), 0)
-                infos[f"_{name}"] = terminated
-        self._autoreset = terminated
+                outcome[name] = np.where(terminated, np.asarray(extras[name]), 0)
+                outcome[f"_{name}"] = terminated
+            if self.autoreset_mode is gym.vector.AutoresetMode.SAME_STEP:
+                last = _convert(ts.observation)
+                infos["final_obs"] = np.full(self.num_envs, None, object)
+                for i in np.flatnonzero(terminated):
+                    infos["final_obs"][i] = {k: v[i] for k, v in last.items()}
+                infos.update(_final_obs=terminated, final_info=outcome, _final_info=terminated)
+            else:
+                infos = outcome
+        if self.autoreset_mode is gym.vector.AutoresetMode.NEXT_STEP:
+            self._autoreset = terminated
         return obs, rewards, terminated, np.zeros(self.num_envs, bool), infos
 
     def action_masks(self) -> np.ndarray:
