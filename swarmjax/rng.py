@@ -4,7 +4,9 @@
   ``jax.random``. On the CPU, XLA lowers ``jax.random``'s Threefry as a rolled loop over the 20
   rounds (it compiles faster), a chain of tiny kernels; the unrolled hash fuses into one vectorised
   kernel. The simulator draws inside every tick and NSGA-II inside every generation, so both hash
-  with it (``swarmjax bench env`` and ``swarmjax bench nsga2`` time them).
+  with it (``swarmjax bench env`` and ``swarmjax bench nsga2`` time them). That was measured on
+  the CPU only, so on any other backend every function here calls ``jax.random`` (or
+  ``jax.extend.random.threefry_2x32``) instead: the same bits (:func:`hash_by_hand`).
 * :func:`split_key` and :func:`uniform` are ``jax.random.split`` and ``jax.random.uniform`` for one
   key through that hash, in both ``jax_threefry_partitionable`` layouts; any other key
   implementation goes through ``jax.random`` itself.
@@ -48,11 +50,17 @@ def unit_float(bits: jnp.ndarray) -> jnp.ndarray:
     return jax.lax.bitcast_convert_type((bits >> jnp.uint32(9)) | jnp.uint32(one), jnp.float32) - jnp.float32(1.0)
 
 
+def hash_by_hand() -> bool:
+    """Whether the hash is written out here: on the CPU, where it pays (module docstring). Other
+    backends fuse ``jax.random``'s own Threefry, and the bits are the same either way."""
+    return jax.default_backend() == "cpu"
+
+
 def _threefry_key(key) -> tuple[bool, bool]:
-    """``(is a typed key, uses the threefry2x32 implementation)``."""
+    """``(is a typed key, hash it here)``: threefry2x32 keys on the CPU (:func:`hash_by_hand`)."""
     typed = jnp.issubdtype(key.dtype, jax.dtypes.prng_key)
     impl = str(jax.random.key_impl(key)) if typed else str(jax.config.jax_default_prng_impl)
-    return typed, impl == "threefry2x32"
+    return typed, impl == "threefry2x32" and hash_by_hand()
 
 
 def split_key(key: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -114,4 +122,8 @@ def stream_uniforms(key: jnp.ndarray, stream: jnp.ndarray, shapes) -> list[jnp.n
     """
     half = -(-sum(math.prod(s) for s in shapes) // 2)  # each counter pair hashes to two words
     counters = (jnp.full(half, stream, jnp.uint32), jnp.arange(half, dtype=jnp.uint32))
-    return _carve(unit_float(jnp.concatenate(threefry2x32(key[0], key[1], *counters))), shapes)
+    if hash_by_hand():
+        bits = jnp.concatenate(threefry2x32(key[0], key[1], *counters))
+    else:
+        bits = jax.extend.random.threefry_2x32((key[0], key[1]), jnp.concatenate(counters))
+    return _carve(unit_float(bits), shapes)

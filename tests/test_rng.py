@@ -1,5 +1,6 @@
 """``swarmjax.rng``: every function returns ``jax.random``'s bits (both Threefry layouts, typed and
-raw keys), and the carved draws are the pieces of one draw."""
+raw keys), and the carved draws are the pieces of one draw. Each runs both ways: hashed by hand
+(the CPU's way) and through ``jax.random`` (every other backend's)."""
 
 import jax
 import jax.numpy as jnp
@@ -22,8 +23,14 @@ def test_threefry_is_jax_bit_for_bit():
         np.testing.assert_array_equal(np.asarray(ours), np.asarray(threefry_2x32(key, counters)))
 
 
+@pytest.fixture(params=[True, False], ids=["by_hand", "jax_random"])
+def hashing(request, monkeypatch):
+    monkeypatch.setattr(rng, "hash_by_hand", lambda: request.param)
+    return request.param
+
+
 @pytest.mark.parametrize("partitionable", [True, False])
-def test_split_key_and_uniform_match_jax_random(partitionable):
+def test_split_key_and_uniform_match_jax_random(partitionable, hashing):
     def both(keys):
         ours = [jax.vmap(lambda k: rng.uniform(k, n))(keys) for n in (8, 7)]
         ref = [jax.vmap(lambda k: jax.random.uniform(k, (n,)))(keys) for n in (8, 7)]
@@ -35,6 +42,7 @@ def test_split_key_and_uniform_match_jax_random(partitionable):
         typed = jax.random.split(jax.random.key(42), 256)
         results = jax.jit(lambda a, b: (both(a), both(b)))(typed, jax.random.key_data(typed))
     finally:
+        jax.clear_caches()
         jax.config.update("jax_threefry_partitionable", old)
     for ((k0, k1), u), (kk, v) in results:  # typed keys, then raw uint32 keys
         np.testing.assert_array_equal(_key_bits(k0), _key_bits(kk)[:, 0])
@@ -54,7 +62,7 @@ def test_uniforms_are_the_pieces_of_one_jax_random_draw():
     np.testing.assert_array_equal(np.concatenate([np.asarray(p).ravel() for p in pieces]), flat)
 
 
-def test_stream_uniforms_hash_the_counters_of_their_stream():
+def test_stream_uniforms_hash_the_counters_of_their_stream(hashing):
     key = jax.random.key_data(jax.random.PRNGKey(3))
     draw = jax.jit(rng.stream_uniforms, static_argnums=2)
     for stream in (0, 9):
@@ -64,3 +72,4 @@ def test_stream_uniforms_hash_the_counters_of_their_stream():
         expected = np.asarray(rng.unit_float(threefry_2x32(key, counters)))[:15]
         np.testing.assert_array_equal(np.concatenate([np.asarray(p).ravel() for p in pieces]), expected)
     assert not np.array_equal(draw(key, jnp.uint32(0), SHAPES)[0], draw(key, jnp.uint32(1), SHAPES)[0])
+    jax.clear_caches()  # the jitted draws above were traced with this test's way of hashing
