@@ -73,5 +73,5 @@ def test_the_forward_pass_counts_the_products_of_the_network_by_hand(observation
 
 def test_the_matmul_peak_is_a_rate_of_the_devices():
     peak = matmul_peak(size=256, repeat=2)
-    assert peak["devices"] == len(jax.devices()) and peak["flops"] > 1e8
+    assert peak["devices"] in (1, len(jax.devices())) and peak["flops"] > 1e8
     assert peak["flops"] == pytest.approx(2 * 256**3 * peak["devices"] / peak["seconds"])

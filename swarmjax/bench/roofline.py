@@ -14,9 +14,9 @@ Per env step that is ``forward (T + 1) / (E T) + gradient epochs minibatches / (
 simulator's arithmetic is not in the count (its work is lookups and comparisons on small tables,
 not floating-point products), so the fraction of the peak below is the network's.
 
-The peak is what the same process reaches on its devices with a large float32 matmul
-(``size x size``, one per device at once, best of several): the rate a well-shaped dense product
-gets on this machine, against which the network's many small products are measured.
+The peak is what the same process reaches with a large float32 matmul (``size x size``, on one
+device and on all at once, best of several): the rate a well-shaped dense product gets on this
+machine, against which the network's products are measured.
 """
 
 from __future__ import annotations
@@ -53,32 +53,36 @@ def program_flops(fn, *args: Any) -> float:
 
 
 def matmul_peak(size: int = 2048, repeat: int = 5) -> dict[str, Any]:
-    """Best float32 matmul rate of this process's devices, all at once.
+    """Best float32 matmul rate of this process's devices.
 
-    Each device multiplies a ``size x size`` pair of its own (a batched matmul sharded over the
-    devices: no communication), ``repeat`` times after a warm-up; the best call gives the peak.
-    On a CPU it is measured compiled both ways swarmjax compiles (XLA's defaults and
+    A ``size x size`` product on one device, and one on each device at once (a batched matmul
+    sharded over the devices: no communication), ``repeat`` times each after a warm-up; the
+    faster of the two ways is the peak. Host devices share the CPU's cores, so either can be the
+    faster. On a CPU each is compiled both ways swarmjax compiles (XLA's defaults and
     :func:`~swarmjax._compile.cpu_tuned_jit`'s options) and the faster kept.
 
     Returns:
-        ``{"flops": FLOP/s, "size", "devices", "seconds": best call}``.
+        ``{"flops": FLOP/s, "size", "devices": how many devices the best way used, "seconds"}``.
     """
-    devices = jax.devices()
-    mesh = Mesh(np.array(devices), ("d",))
-    sharding = NamedSharding(mesh, PartitionSpec("d"))
-    k_a, k_b = jax.random.split(jax.random.PRNGKey(0))
-    shape = (len(devices), size, size)
-    a = jax.device_put(jax.random.normal(k_a, shape, jnp.float32), sharding)
-    b = jax.device_put(jax.random.normal(k_b, shape, jnp.float32), sharding)
     product = lambda x, y: jnp.einsum("dij,djk->dik", x, y)  # noqa: E731
-    best = float("inf")
-    for compiled in (jax.jit(product, out_shardings=sharding), cpu_tuned_jit(product, out_shardings=sharding)):
-        block(compiled(a, b))
-        for _ in range(repeat):
-            t0 = time.perf_counter()
+    k_a, k_b = jax.random.split(jax.random.PRNGKey(0))
+    best = {"flops": 0.0}
+    for devices in {1, len(jax.devices())}:
+        mesh = Mesh(np.array(jax.devices()[:devices]), ("d",))
+        sharding = NamedSharding(mesh, PartitionSpec("d"))
+        shape = (devices, size, size)
+        a = jax.device_put(jax.random.normal(k_a, shape, jnp.float32), sharding)
+        b = jax.device_put(jax.random.normal(k_b, shape, jnp.float32), sharding)
+        for compiled in (jax.jit(product, out_shardings=sharding), cpu_tuned_jit(product, out_shardings=sharding)):
             block(compiled(a, b))
-            best = min(best, time.perf_counter() - t0)
-    return {"flops": 2.0 * size**3 * len(devices) / best, "size": size, "devices": len(devices), "seconds": best}
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                block(compiled(a, b))
+                seconds = time.perf_counter() - t0
+                flops = 2.0 * size**3 * devices / seconds
+                if flops > best["flops"]:
+                    best = {"flops": flops, "size": size, "devices": devices, "seconds": seconds}
+    return best
 
 
 @dataclasses.dataclass(frozen=True)

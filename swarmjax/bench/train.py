@@ -181,7 +181,7 @@ def _roofline(arithmetic, peak: dict, result: dict) -> dict[str, Any]:
         "flops_forward_pass": arithmetic.forward_flops,
         "flops_minibatch_gradient": arithmetic.gradient_flops,
         "peak_flops": peak["flops"],
-        "peak_note": f"float32 {peak['size']}x{peak['size']} matmul on {peak['devices']} device(s), best call",
+        "peak_note": f"float32 {peak['size']}x{peak['size']} matmul, best call, on {peak['devices']} device(s)",
         "achieved_flops": achieved,
         "fraction_of_peak": achieved / peak["flops"],
         "gradient_flops_per_s": gradients,
