@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import pytest
 
-from swarmjax.bench.roofline import matmul_peak, program_flops
+from swarmjax.bench.roofline import machine_peak, matmul_peak, program_flops
 from swarmjax.env.make import make
 from swarmjax.policy import ActorCritic, NetworkConfig
 from swarmjax.policy.features import building_features
@@ -75,3 +75,9 @@ def test_the_matmul_peak_is_a_rate_of_the_devices():
     peak = matmul_peak(size=256, repeat=2)
     assert peak["devices"] in (1, len(jax.devices())) and peak["flops"] > 1e8
     assert peak["flops"] == pytest.approx(2 * 256**3 * peak["devices"] / peak["seconds"])
+
+
+def test_the_machine_peak_is_the_better_of_this_process_and_a_plain_one():
+    peak = machine_peak(size=128, repeat=2)
+    assert peak["plain_process"] > 1e8 and peak["in_process"]["flops"] > 1e8
+    assert peak["flops"] == max(peak["plain_process"], peak["in_process"]["flops"])

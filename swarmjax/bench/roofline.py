@@ -14,14 +14,20 @@ Per env step that is ``forward (T + 1) / (E T) + gradient epochs minibatches / (
 simulator's arithmetic is not in the count (its work is lookups and comparisons on small tables,
 not floating-point products), so the fraction of the peak below is the network's.
 
-The peak is what the same process reaches with a large float32 matmul (``size x size``, on one
-device and on all at once, best of several): the rate a well-shaped dense product gets on this
-machine, against which the network's products are measured.
+The peak is the rate a large float32 matmul (``size x size``, best of several) reaches on this
+machine, against which the network's products are measured: measured in the same process (on
+one device and on all of them at once) and in a plain process of its own (:func:`machine_peak`).
+A process that asks JAX for several host devices gets less out of one product than a plain
+process does, so the higher of the two is the peak: the fraction of it is not flattered by
+the benchmark's own configuration.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import subprocess
+import sys
 import time
 from typing import Any
 
@@ -83,6 +89,18 @@ def matmul_peak(size: int = 2048, repeat: int = 5) -> dict[str, Any]:
                 if flops > best["flops"]:
                     best = {"flops": flops, "size": size, "devices": devices, "seconds": seconds}
     return best
+
+
+def machine_peak(size: int = 2048, repeat: int = 5) -> dict[str, Any]:
+    """:func:`matmul_peak` here and in a plain Python process started for it; the higher is the peak.
+
+    Returns:
+        ``{"flops": the peak, "in_process": matmul_peak(), "plain_process": its FLOP/s}``.
+    """
+    here = matmul_peak(size, repeat)
+    command = [sys.executable, "-m", "swarmjax.bench.roofline", str(size), str(repeat)]
+    plain = json.loads(subprocess.run(command, capture_output=True, text=True, check=True).stdout)
+    return {"flops": max(here["flops"], plain["flops"]), "in_process": here, "plain_process": plain["flops"]}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,3 +201,7 @@ class GradientTimer:
         t0 = time.perf_counter()
         self.carry = block(self.program(self.carry, self.minibatches))
         return self.steps / (time.perf_counter() - t0)
+
+
+if __name__ == "__main__":  # the plain process of machine_peak
+    print(json.dumps(matmul_peak(int(sys.argv[1]), int(sys.argv[2]))))

@@ -102,7 +102,7 @@ class _RolloutTimer:
 
 
 def run(args) -> dict:
-    from swarmjax.bench.roofline import GradientTimer, matmul_peak, update_arithmetic
+    from swarmjax.bench.roofline import GradientTimer, machine_peak, update_arithmetic
     from swarmjax.bench.sb3_process import Sb3Process
     from swarmjax.train.config import preset
     from swarmjax.train.run import build_env, talent_space
@@ -130,7 +130,7 @@ def run(args) -> dict:
             timers[multi] = _TrainingTimer(config, env, talent_space(config), args.updates, args.devices)
         if sb3.error is None:
             timers["sb3"], timers["sb3_mlp"] = sb3.timer("gcapcn"), sb3.timer("mlp")
-        peak = matmul_peak()
+        peak = machine_peak()
         rates = interleave(timers, args.rounds)
     finally:
         sb3.close()
@@ -181,7 +181,9 @@ def _roofline(arithmetic, peak: dict, result: dict) -> dict[str, Any]:
         "flops_forward_pass": arithmetic.forward_flops,
         "flops_minibatch_gradient": arithmetic.gradient_flops,
         "peak_flops": peak["flops"],
-        "peak_note": f"float32 {peak['size']}x{peak['size']} matmul, best call, on {peak['devices']} device(s)",
+        "peak_flops_in_process": peak["in_process"]["flops"],
+        "peak_flops_plain_process": peak["plain_process"],
+        "peak_note": f"float32 {peak['in_process']['size']}^2 matmul, the best of this process and a plain one",
         "achieved_flops": achieved,
         "fraction_of_peak": achieved / peak["flops"],
         "gradient_flops_per_s": gradients,
