@@ -51,12 +51,16 @@ def _horner(g: jnp.ndarray, lap: jnp.ndarray, width: int, hops: int, bias: jnp.n
     return out + bias
 
 
-class MomentsApart(nn.Module):
-    """``G = sum_p F^p W_p``: one product per moment instead of one over their concatenation."""
+class _CapsuleVariant(nn.Module):
+    """The committed layer's attributes; a variant computes the same function its own way."""
 
     width: int
     moments: int
     hops: int
+
+
+class MomentsApart(_CapsuleVariant):
+    """``G = sum_p F^p W_p``: one product per moment instead of one over their concatenation."""
 
     @nn.compact
     def __call__(self, f: jnp.ndarray, lap: jnp.ndarray) -> jnp.ndarray:
@@ -66,12 +70,8 @@ class MomentsApart(nn.Module):
         return _horner(g, lap, self.width, self.hops, bias)
 
 
-class Bfloat16Products(nn.Module):
+class Bfloat16Products(_CapsuleVariant):
     """The committed layer with its product in bfloat16 (float32 accumulation)."""
-
-    width: int
-    moments: int
-    hops: int
 
     @nn.compact
     def __call__(self, f: jnp.ndarray, lap: jnp.ndarray) -> jnp.ndarray:

@@ -7,19 +7,13 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from swarmjax.env import EnvConfig
 from swarmjax.env.gym import ENV_ID, SwarmGymEnv, SwarmVectorEnv
-from swarmjax.maps.procedural import procedural_city
-from swarmjax.scenario.banks import sample_bank
-from swarmjax.scenario.generator import BankGenerator, ScenarioRanges
+from adapter_env import small_env_setup
 
 
 @pytest.fixture(scope="module")
 def setup():
-    city, _ = procedural_city(2)
-    config = EnvConfig()
-    generator = BankGenerator(sample_bank(city, config, ScenarioRanges(), 4, seed=3))
-    return {"city": city, "config": config, "generator": generator}
+    return small_env_setup()
 
 
 @pytest.fixture(scope="module")

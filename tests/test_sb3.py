@@ -13,20 +13,14 @@ from stable_baselines3.common.env_checker import check_env  # noqa: E402
 from stable_baselines3.common.logger import Logger  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
-from swarmjax.env import EnvConfig  # noqa: E402
 from swarmjax.env.gym import SwarmGymEnv  # noqa: E402
 from swarmjax.env.sb3 import SwarmSB3VecEnv  # noqa: E402
-from swarmjax.maps.procedural import procedural_city  # noqa: E402
-from swarmjax.scenario.banks import sample_bank  # noqa: E402
-from swarmjax.scenario.generator import BankGenerator, ScenarioRanges  # noqa: E402
+from adapter_env import small_env_setup  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def setup():
-    city, _ = procedural_city(2)
-    config = EnvConfig()
-    generator = BankGenerator(sample_bank(city, config, ScenarioRanges(), 4, seed=3))
-    return {"city": city, "config": config, "generator": generator}
+    return small_env_setup()
 
 
 @pytest.fixture(scope="module")
