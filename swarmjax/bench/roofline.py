@@ -25,6 +25,7 @@ the benchmark's own configuration.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import subprocess
 import sys
@@ -137,25 +138,24 @@ class UpdateArithmetic:
         return self.rollout_per_step + self.gradient_per_step
 
 
-def minibatch_of(trainer, state, key: jax.Array):
-    """A real minibatch-sized :class:`~swarmjax.train.ppo.Batch` of one seed's ``state``: one rollout
-    from it, its advantages, the first ``minibatch`` transitions. Returns ``(batch, minibatches)``
-    with ``minibatches`` the whole rollout split as an epoch splits it (leading axis
-    ``num_minibatches``)."""
+def rollout_minibatches(trainer, state, key: jax.Array):
+    """One rollout from one seed's ``state`` with its advantages, split as an epoch splits it: a
+    :class:`~swarmjax.train.ppo.Batch` with leading axes ``[num_minibatches, minibatch]``."""
     from swarmjax.train.ppo import Batch, gae
 
     config = trainer.config
     _, traj = jax.jit(trainer.rollout)(state, key)
     advantage, target = gae(traj.reward, traj.value, traj.value[-1], traj.cont, config.gamma, config.gae_lambda)
     flat = jax.tree.map(lambda x: x.reshape(-1, *x.shape[2:]), Batch(traj, advantage, target))
-    split = jax.tree.map(lambda x: x.reshape(config.num_minibatches, -1, *x.shape[1:]), flat)
-    return jax.tree.map(lambda x: x[0], split), split
+    return jax.tree.map(lambda x: x.reshape(config.num_minibatches, -1, *x.shape[1:]), flat)
 
 
 def update_arithmetic(trainer, state, key: jax.Array) -> UpdateArithmetic:
-    """Count the network's FLOPs in one update of ``trainer`` (one seed's ``state``)."""
+    """Count the network's FLOPs in one update of ``trainer`` (one seed's ``state``); only shapes
+    are traced, nothing runs."""
     config = trainer.config
-    batch, _ = minibatch_of(trainer, state, key)
+    split = jax.eval_shape(functools.partial(rollout_minibatches, trainer), state, key)
+    batch = jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape[1:], x.dtype), split)
     undecided = state.runner.first & state.codesign
 
     def forward(params, obs, undecided):
@@ -183,7 +183,7 @@ class GradientTimer:
     """
 
     def __init__(self, trainer, state, key: jax.Array):
-        _, minibatches = minibatch_of(trainer, state, key)
+        minibatches = rollout_minibatches(trainer, state, key)
         epochs = trainer.config.update_epochs
 
         def steps(carry, minibatches):
