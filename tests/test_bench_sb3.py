@@ -37,7 +37,7 @@ def test_sb3_is_timed_in_a_process_of_its_own_and_leaves_no_log_directories(tmp_
     monkeypatch.setenv("TMPDIR", str(tmp_path))  # where SB3 puts a logger's default folder
     sb3 = Sb3Process("quick", steps=64)
     try:
-        assert sb3.error is None and set(sb3.notes) == {"gcapcn", "mlp"}
+        assert sb3.ready().error is None and set(sb3.notes) == {"gcapcn", "mlp"}
         assert sb3.timer("mlp")() > 0
         assert sb3.proc.pid != os.getpid()
     finally:

@@ -87,7 +87,9 @@ def serve(preset_name: str, steps: int, answer: Callable[[dict], None], requests
 class Sb3Process:
     """The benchmark's side of the pipe: start the process, then one timer per network.
 
-    ``notes`` describes each network; ``error`` says why SB3 could not be timed (then no timers).
+    The process builds its learners while the benchmark compiles its own programs; :meth:`ready`
+    waits for it, after which ``notes`` describes each network and ``error`` says why SB3 could
+    not be timed (then no timers).
     """
 
     def __init__(self, preset_name: str, steps: int):
@@ -98,9 +100,15 @@ class Sb3Process:
             text=True,
             env={**os.environ, "PYTHONUNBUFFERED": "1"},
         )
-        first = self._read()
-        self.error: str | None = first.get("error")
-        self.notes: dict[str, str] = first.get("notes", {})
+        self.error: str | None = None
+        self.notes: dict[str, str] = {}
+
+    def ready(self) -> Sb3Process:
+        """Wait for the process's first answer: its notes, or why it cannot time SB3."""
+        if not self.notes and self.error is None:
+            first = self._read()
+            self.error, self.notes = first.get("error"), first.get("notes", {})
+        return self
 
     def _read(self) -> dict[str, Any]:
         line = self.proc.stdout.readline()

@@ -128,7 +128,7 @@ def run(args) -> dict:
         if args.devices > 1:
             config = configs["codesign"]
             timers[multi] = _TrainingTimer(config, env, talent_space(config), args.updates, args.devices)
-        if sb3.error is None:
+        if sb3.ready().error is None:
             timers["sb3"], timers["sb3_mlp"] = sb3.timer("gcapcn"), sb3.timer("mlp")
         peak = machine_peak()
         rates = interleave(timers, args.rounds)
