@@ -6,6 +6,7 @@ import argparse
 import sys
 import time
 
+from swarmjax.commands import add_mission_argument
 from swarmjax.errors import SwarmjaxError
 
 
@@ -40,6 +41,7 @@ def register(sub) -> None:
         "--stats", action="store_true",
         help="the distances of the train and test scenarios: depot to suspects, between suspects, the tour of all",
     )
+    add_mission_argument(show)
     show.add_argument("--json", action="store_true", help="print one JSON object")
     show.set_defaults(func=_show)
 
@@ -111,9 +113,10 @@ def _show(args: argparse.Namespace) -> int:
         from swarmjax.maps.plot import plot_map
 
         save_png(plot_map(city, info), args.png, dpi=130)
-    stats = _mission_stats(city) if args.stats else None
+    mission, stats = _mission_stats(city, args.mission) if args.stats else (None, None)
     if args.json:
-        sys.stdout.write(dumps({"map": facts} | ({"banks": stats} if stats else {}), indent=2) + "\n")
+        extra = {"mission": mission, "banks": stats} if stats else {}
+        sys.stdout.write(dumps({"map": facts} | extra, indent=2) + "\n")
         return 0
     print(
         f"{info.name}: {city.n_nodes} street nodes (N_max {city.n_max}), {city.n_buildings} buildings "
@@ -121,16 +124,25 @@ def _show(args: argparse.Namespace) -> int:
     )
     if args.png is not None:
         print(f"wrote {args.png}")
+    if mission is not None:
+        print(f"mission {mission['name']}: depot node {mission['depot']}, {mission['suspect_pool']} possible suspects")
     for split, d in (stats or {}).items():
         print(_stats_text(split, d))
     return 0
 
 
-def _mission_stats(city) -> dict:
-    from swarmjax.env import EnvConfig
+def _mission_stats(city, mission: str | None) -> tuple[dict, dict]:
+    """The mission's layout on ``city`` (name, depot, suspect pool) and its banks' distances."""
     from swarmjax.scenario.banks import SPLITS, mission_distances, scenario_bank
+    from swarmjax.scenario.missions import get_mission, mission_layout
 
-    return {split: mission_distances(city, scenario_bank(city, EnvConfig(), split)) for split in SPLITS}
+    chosen = get_mission(mission)
+    laid_out = mission_layout(city, chosen)
+    layout = {"name": chosen.name, "depot": int(laid_out.depot), "suspect_pool": laid_out.n_buildings}
+    return layout, {
+        split: mission_distances(laid_out, scenario_bank(laid_out, chosen.config, split, ranges=chosen.ranges))
+        for split in SPLITS
+    }
 
 
 def _stats_text(split: str, d: dict) -> str:

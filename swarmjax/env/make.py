@@ -12,7 +12,7 @@ from swarmjax.env.env import SwarmEnv
 from swarmjax.env.types import EnvParams
 from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.citymap import CityMap
-from swarmjax.scenario.generator import BankGenerator
+from swarmjax.scenario.generator import BankGenerator, ScenarioSampler
 
 #: What ``make(scenarios=...)`` accepts: the map's training or test bank, or fresh draws.
 SCENARIOS = ("train", "test", "sample")
@@ -22,6 +22,7 @@ def make(
     map: str | os.PathLike | CityMap | None = None,  # noqa: A002 - the name users write
     scenarios: str = "train",
     *,
+    mission: str | None = None,
     config: EnvConfig | None = None,
     size: int | None = None,
     fresh_victims: bool = False,
@@ -34,17 +35,21 @@ def make(
             the default map.
         scenarios: ``"train"`` or ``"test"`` for the map's scenario bank (the shipped one on the
             embedded map, a deterministic draw elsewhere), ``"sample"`` for a fresh scenario from
-            the default ranges at every reset.
-        config: the simulator configuration (default ``EnvConfig()``); ``overrides`` replace its
+            the default ranges at every reset (a named mission's ranges when ``mission`` is given).
+        mission: a named mission (:mod:`swarmjax.scenario.missions`: ``"rebuilt"``, ``"sourced"``,
+            a member of the map of missions); default the study's default mission. It sets the
+            configuration, the banks' distribution and the depot and suspects on the map.
+        config: the simulator configuration (default the mission's); ``overrides`` replace its
             fields, e.g. ``make(n_bld=8)``.
         size: scenarios in the ``train`` bank (default the paper's 30).
         fresh_victims: the ``train`` bank draws each episode's victim building afresh among the
             scenario's suspects (what training uses, ``TrainConfig.fresh_victims``).
 
     Raises:
-        SwarmjaxError: an unknown map, scenario set or configuration field.
+        SwarmjaxError: an unknown map, mission, scenario set or configuration field.
     """
     from swarmjax.maps import open_map
+    from swarmjax.scenario.missions import get_mission, mission_layout
 
     fields = {f.name for f in dataclasses.fields(EnvConfig)}
     unknown = sorted(set(overrides) - fields)
@@ -52,15 +57,18 @@ def make(
         raise SwarmjaxError(f"unknown EnvConfig field(s) {', '.join(unknown)}; known: {', '.join(sorted(fields))}")
     if scenarios not in SCENARIOS:
         raise SwarmjaxError(f"unknown scenarios {scenarios!r}; use one of {', '.join(SCENARIOS)}")
-    config = dataclasses.replace(config or EnvConfig(), **overrides)
-    city = map if isinstance(map, CityMap) else open_map(map)[0]
+    chosen = get_mission(mission)
+    config = dataclasses.replace(config or chosen.config, **overrides)
+    city = mission_layout(map if isinstance(map, CityMap) else open_map(map)[0], chosen)
     if scenarios == "sample":
         if size is not None or fresh_victims:
             raise SwarmjaxError("size and fresh_victims choose a scenario bank; scenarios='sample' has none")
-        return _with_params(SwarmEnv(city, config))
+        if mission is None:
+            return _with_params(SwarmEnv(city, config))
+        return _with_params(SwarmEnv(city, config, ScenarioSampler(city, config, chosen.ranges)))
     from swarmjax.scenario.banks import scenario_bank
 
-    bank = scenario_bank(city, config, scenarios, size=size)
+    bank = scenario_bank(city, config, scenarios, size=size, ranges=chosen.ranges)
     return _with_params(SwarmEnv(city, config, BankGenerator(bank.scenarios, shuffle_goals=fresh_victims)))
 
 

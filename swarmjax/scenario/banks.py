@@ -347,7 +347,10 @@ def _read_bank_file(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
 
 def bank_ranges(path: str | os.PathLike) -> ScenarioRanges | None:
     """The :class:`ScenarioRanges` a bank file was drawn from, if it records them."""
-    meta, _ = _read_bank_file(Path(path))
+    return _recorded_ranges(_read_bank_file(Path(path))[0])
+
+
+def _recorded_ranges(meta: dict) -> ScenarioRanges | None:
     fields = meta.get("ranges")
     if fields is None:
         return None
@@ -379,11 +382,16 @@ def shipped_bank_path(split: str) -> Path:
     return Path(str(files("swarmjax.scenario") / "banks" / f"{split}.npz"))
 
 
-def scenario_bank(city: CityMap, config: EnvConfig, split: str, size: int | None = None) -> ScenarioBank:
-    """The ``train`` or ``test`` bank for ``city``: the shipped file if it was built for this map
-    (and this config's slot counts), else a deterministic draw of the same size.
+def scenario_bank(
+    city: CityMap, config: EnvConfig, split: str, size: int | None = None, ranges: ScenarioRanges = HARD
+) -> ScenarioBank:
+    """The ``train`` or ``test`` bank for ``city``: the shipped file if it was built for this map,
+    this config's slot counts and from ``ranges``, else a deterministic draw of the same size from
+    ``ranges`` (its seeds are the split's, whatever the ranges).
 
     Args:
+        ranges: the distribution (default the paper's mission, :data:`HARD`; a named mission's
+            ranges are its :attr:`~swarmjax.scenario.missions.Mission.ranges`).
         size: a ``train`` bank of another size than the paper's 30: the sampler's draws from the
             same seeds on (the first 30 are the shipped ones), at most :data:`MAX_TRAIN_SCENARIOS`
             so that no training seed reaches the test bank's.
@@ -401,9 +409,8 @@ def scenario_bank(city: CityMap, config: EnvConfig, split: str, size: int | None
         path = shipped_bank_path(split)
         if path.is_file() and config_matches_shipped(config):
             meta, _ = _read_bank_file(path)
-            if meta.get("map_fingerprint") == map_fingerprint(city):
+            if meta.get("map_fingerprint") == map_fingerprint(city) and _recorded_ranges(meta) == ranges:
                 return load_bank(path, city, config)
-    ranges = HARD
     ranges = _fit_ranges(ranges, config, city)
     scenarios = sample_bank(city, config, ranges, size, seed)
     arrays = _spec_arrays(scenarios)
