@@ -8,8 +8,10 @@ that made it (rebuilt from what the output records) and the machine it ran on::
     swarmjax bench train --json > runs/bench_train.json
     python scripts/update_results.py runs/quick runs/bench_train.json
 
-Given no input of one kind, that file gets its table's header and no rows. Nothing here runs a study
-or a benchmark: the numbers are the outputs'.
+A folder holding ``missions.json`` (``swarmjax missions``) gives the map of missions, a second table
+in ``docs/results.md``. A page given no input of its kind is left as it is (a missing one is
+written with its table's header and no rows). Nothing here runs a
+study or a benchmark: the numbers are the outputs'.
 """
 
 from __future__ import annotations
@@ -28,6 +30,23 @@ RESULTS_HEADER = (
     "| learned talents | details | time | machine | command |"
 )
 BENCH_HEADER = "| benchmark | result | machine | command |"
+MISSIONS_HEADER = (
+    "| mission | axis | what changes | greedy success, 5 km | spread along the 5 km curve [95 % CI] "
+    "| 15 km minus 5 km [95 % CI] | critical path (successes) |"
+)
+#: Written before the map of missions was run (commit 56e1159 froze the missions it measures).
+MISSIONS_INTRO = """## Map of missions: where the body can matter
+
+Before any training: for each mission of `swarmjax.scenario.missions.mission_family()` (the `sourced`
+mission and one axis changed at a time), the greedy commander flies the sensitivity stage's talent
+points on the mission's 30 training scenarios, every point on the same 500 episodes. What it
+compares, fixed before it ran: per mission, the spread of success along the 5 km Pareto curve (5
+points, best minus worst) and the success at 15 km minus 5 km with search and cruise held, each
+with a 95 % stratified bootstrap interval over the training scenarios and their paired episodes.
+The body *matters* on a mission where either number is at least 0.05 with its interval above 0;
+the mission where it matters most is the one with the largest spread (`most_body_sensitive`), the
+mission a trained landscape is checked on next. The missions' calibration was committed in 56e1159
+before any episode ran on them."""
 
 
 def _pct(value: float | None) -> str:
@@ -236,17 +255,54 @@ def page(title: str, intro: str, header: str, rows: list[str], rebuilt_by: str) 
     return "\n".join([f"# {title}", "", intro, "", f"Rebuilt by `{rebuilt_by}`.", "", header, rule, *rows, *empty, ""])
 
 
-def read_inputs(paths: list[Path]) -> tuple[list[tuple[dict, Path]], list[dict]]:
-    """``(studies, benchmarks)``: each study folder's ``report.json`` and each bench output."""
-    studies, benches = [], []
+def _split(split: dict | None) -> str:
+    """A critical-path split in seconds as ``name s`` parts (``n/a`` without one)."""
+    if not split:
+        return "n/a"
+    return ", ".join(f"{name.replace('_', ' ')} {seconds:.0f} s" for name, seconds in split.items())
+
+
+def mission_rows(result: dict) -> list[str]:
+    """One row per mission of a ``missions.json``."""
+    rows = []
+    for r in result["missions"]:
+        lo, hi = r["spread_ci95"]
+        glo, ghi = r["range_gain_ci95"]
+        critical = (r.get("critical_path") or {}).get("success_split_s")
+        rows.append(
+            f"| `{r['mission']}` | {r['axis']} | {r['summary']} | {r['greedy_success_5km']:.3f} "
+            f"| {r['spread']:.3f} [{lo:.3f}, {hi:.3f}] | {r['range_gain']:+.3f} [{glo:+.3f}, {ghi:+.3f}] "
+            f"| {_split(critical)} |"
+        )
+    return rows
+
+
+def missions_section(result: dict) -> str:
+    rule = "|" + "---|" * MISSIONS_HEADER.count(" | ") + "---|"
+    matters = ", ".join(f"`{m}`" for m in result["where_the_body_matters"]) or "none of the family"
+    summary = (
+        f"The body matters (a number >= 0.05 with its interval above 0) on: {matters}. Largest spread: "
+        f"`{result['most_sensitive']}`. Command: `{result.get('command', 'swarmjax missions')}`; "
+        f"{result['episodes']} episodes per point; machine: {result.get('machine', 'n/a')}."
+    )
+    figure = "![the map of missions](img/missions.png)"
+    return "\n".join([MISSIONS_INTRO, "", MISSIONS_HEADER, rule, *mission_rows(result), "", summary, "", figure, ""])
+
+
+def read_inputs(paths: list[Path]) -> tuple[list[tuple[dict, Path]], list[dict], list[dict]]:
+    """``(studies, benchmarks, mission maps)``: each study folder's ``report.json``, each bench
+    output and each ``missions.json`` folder's map."""
+    studies, benches, maps = [], [], []
     for path in paths:
-        if path.is_dir():
+        if path.is_dir() and (path / "missions.json").is_file():
+            maps.append(json.loads((path / "missions.json").read_text()))
+        elif path.is_dir():
             studies.append((json.loads((path / "report.json").read_text()), path))
         else:
             result = json.loads(path.read_text())
             bench_name(result)  # not a bench output: refused here, by name
             benches.append(result)
-    return studies, benches
+    return studies, benches, maps
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -255,7 +311,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--docs", type=Path, default=DOCS, help="folder of results.md and benchmarks.md")
     args = parser.parse_args(argv)
     try:
-        studies, benches = read_inputs(args.inputs)
+        studies, benches, maps = read_inputs(args.inputs)
     except (OSError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -274,9 +330,11 @@ def main(argv: list[str] | None = None) -> int:
         [bench_row(result) for result in benches],
         rebuilt_by,
     )
+    results += "".join("\n" + missions_section(m) for m in maps)
     args.docs.mkdir(parents=True, exist_ok=True)
-    (args.docs / "results.md").write_text(results)
-    (args.docs / "benchmarks.md").write_text(benchmarks)
+    for name, text, given in (("results.md", results, studies or maps), ("benchmarks.md", benchmarks, benches)):
+        if given or not (args.docs / name).exists():
+            (args.docs / name).write_text(text)
     return 0
 
 

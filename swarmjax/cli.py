@@ -17,7 +17,7 @@ from typing import Sequence
 
 from swarmjax.errors import SwarmjaxError
 
-COMMANDS = ("map", "pareto", "sensitivity", "train", "evaluate", "finalize", "codesign", "nested", "bench")
+COMMANDS = ("map", "pareto", "sensitivity", "missions", "train", "evaluate", "finalize", "codesign", "nested", "bench")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -115,3 +115,22 @@ def test_no_input_leaves_the_tables_empty_and_a_foreign_file_is_refused(tmp_path
 )  # fmt: skip
 def test_every_benchmark_has_its_summary(result, summary):
     assert update_results.bench_summary(result) == summary
+
+
+def test_a_mission_map_is_a_second_table_and_the_bench_page_is_left_as_it_was(tmp_path):
+    row = {"mission": "sourced/uav1", "axis": "UAV platoons", "summary": "1 UAV platoon for 10 suspects",
+           "greedy_success_5km": 0.71, "spread": 0.083, "spread_ci95": [0.041, 0.12], "range_gain": 0.0,
+           "range_gain_ci95": [0.0, 0.0], "critical_path": {"success_split_s": {"uav_sweep": 41.0, "ugv_drive": 88.0}}}
+    folder = tmp_path / "missions"
+    folder.mkdir()
+    (folder / "missions.json").write_text(json.dumps({
+        "episodes": 500, "missions": [row], "most_sensitive": "sourced/uav1",
+        "where_the_body_matters": ["sourced/uav1"], "command": "swarmjax missions --out runs/missions"}))  # fmt: skip
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "benchmarks.md").write_text("kept\n")
+    assert update_results.main([str(folder), "--docs", str(docs)]) == 0
+    results = (docs / "results.md").read_text()
+    assert "| `sourced/uav1` | UAV platoons | 1 UAV platoon for 10 suspects | 0.710 | 0.083 [0.041, 0.120] " in results
+    assert "uav sweep 41 s, ugv drive 88 s" in results and "on: `sourced/uav1`" in results
+    assert (docs / "benchmarks.md").read_text() == "kept\n"

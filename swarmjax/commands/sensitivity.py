@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 
+from swarmjax.commands import add_mission_argument
 from swarmjax.errors import SwarmjaxError
 
 
@@ -19,6 +20,7 @@ def register(sub) -> None:
     p = sub.add_parser("sensitivity", help="greedy success over talents: can the design matter on this mission?")
     p.add_argument("--out", required=True, help="directory for sensitivity.json and fig_sensitivity.png")
     p.add_argument("--map", metavar="MAP", help="compiled MAP.npz or an embedded map name (default: the embedded one)")
+    add_mission_argument(p)
     p.add_argument("--pareto", metavar="PARETO.npz", help="a saved Pareto model (default: the shipped one)")
     p.add_argument("--episodes", type=int, default=500, help="episodes per talent point (default 500)")
     p.add_argument("--points", type=int, default=5, help="points along the fixed range's curve (default 5)")
@@ -41,7 +43,7 @@ def _run(args: argparse.Namespace) -> int:
     )
     if args.pareto is not None and not args.pareto.endswith(".npz"):
         raise SwarmjaxError(f"--pareto wants a .npz file written by `swarmjax pareto`, got {args.pareto!r}")
-    result = map_sensitivity(args.map, cfg, args.pareto)
+    result = map_sensitivity(args.map, cfg, args.pareto, mission=args.mission)
     write_sensitivity(args.out, result)
     if args.json:
         json.dump(result, sys.stdout, indent=2)

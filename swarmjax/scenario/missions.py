@@ -43,6 +43,7 @@ class Mission:
     Attributes:
         name: how ``--mission`` names it.
         summary: one line saying what it is.
+        axis: for a member of :func:`mission_family`, what it changes of ``sourced`` (empty otherwise).
         config: the simulator's physics and slots.
         ranges: the distribution both scenario banks are drawn from.
         depot_distance_m: ``None`` keeps the map's own depot; otherwise the depot is the street
@@ -54,6 +55,7 @@ class Mission:
 
     name: str
     summary: str
+    axis: str = ""
     config: EnvConfig = EnvConfig()
     ranges: ScenarioRanges = HARD
     depot_distance_m: float | None = None
@@ -122,7 +124,8 @@ def _variant(name: str, axis: str, summary: str, *, config=None, ranges=None, **
     return dataclasses.replace(
         base,
         name=f"sourced/{name}",
-        summary=f"{axis}: {summary}",
+        summary=summary,
+        axis=axis,
         config=base.config if config is None else dataclasses.replace(base.config, **config),
         ranges=base.ranges if ranges is None else dataclasses.replace(base.ranges, **ranges),
         **layout,

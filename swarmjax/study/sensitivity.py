@@ -200,19 +200,20 @@ def plot_sensitivity(sensitivity: dict[str, Any], ax=None):
     return fig
 
 
-def map_sensitivity(map_spec, cfg: SensitivityConfig, model_path=None) -> dict[str, Any]:
+def map_sensitivity(map_spec, cfg: SensitivityConfig, model_path=None, mission=None) -> dict[str, Any]:
     """:func:`talent_sensitivity` on a map's training scenarios (``map_spec`` as ``--map`` names
-    it) with a saved Pareto model (default: the shipped one)."""
+    it) of a named mission (default the default mission) with a saved Pareto model (default: the
+    shipped one)."""
     from swarmjax.design.pareto import DEFAULT_PATH, load_pareto
-    from swarmjax.config import EnvConfig
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import scenario_bank
+    from swarmjax.scenario.missions import get_mission, mission_layout
 
-    city, _ = open_map(map_spec)
-    config = EnvConfig()
-    bank = scenario_bank(city, config, "train").generator()
+    chosen = get_mission(mission)
+    city = mission_layout(open_map(map_spec)[0], chosen)
+    bank = scenario_bank(city, chosen.config, "train", ranges=chosen.ranges).generator()
     model = load_pareto(DEFAULT_PATH if model_path is None else model_path)
-    return talent_sensitivity(SwarmEnv(city, config, bank), bank, model, cfg)
+    return {"mission": chosen.name, **talent_sensitivity(SwarmEnv(city, chosen.config, bank), bank, model, cfg)}
 
 
 def write_sensitivity(folder, sensitivity: dict[str, Any]) -> dict[str, str]:
