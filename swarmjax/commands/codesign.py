@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from swarmjax.cli import progress_line
+from swarmjax.commands import add_mission_argument
 
 
 def register(sub) -> None:
@@ -16,6 +17,7 @@ def register(sub) -> None:
     p.add_argument(
         "--map", dest="map_path", help="compiled MAP.npz or an embedded map: buffalo (default), helsinki, kotka"
     )
+    add_mission_argument(p)
     p.add_argument("--seeds", type=int, default=3, help="training seeds per policy (default 3)")
     p.add_argument("--episodes", type=int, default=250, help="test episodes per seed and policy (default 250)")
     p.add_argument("--steps", type=int, help="training decisions per seed (default: the preset's)")
@@ -39,6 +41,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from swarmjax.devices import parse_devices
     from swarmjax.io import dumps, io_errors
+    from swarmjax.scenario.missions import get_mission
     from swarmjax.study.codesign import STUDY_SETS, StudyConfig, run_codesign
     from swarmjax.study.report import comparison_text
     from swarmjax.train.config import parse_overrides
@@ -46,6 +49,7 @@ def _run(args: argparse.Namespace) -> int:
     cfg = StudyConfig(
         preset=args.preset, map_path=args.map_path, seeds=args.seeds, episodes=args.episodes,
         steps=args.steps, seed=args.seed, overrides=parse_overrides(args.overrides, STUDY_SETS),
+        **({} if args.mission is None else {"mission": get_mission(args.mission).name}),
     )
     cfg = dataclasses.replace(cfg, devices=parse_devices(args.devices, cfg.train_config("codesign").num_envs))
     with io_errors():

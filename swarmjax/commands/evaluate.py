@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from swarmjax.commands import add_mission_argument
 from swarmjax.errors import SwarmjaxError
 
 
@@ -29,6 +30,7 @@ def register(sub) -> None:
         help="compiled MAP.npz or an embedded map: buffalo, helsinki, kotka (default: a RUN's own map, else buffalo)",
     )
     p.add_argument("--transfer", action="store_true", help="test a RUN on another --map than it was trained on")
+    add_mission_argument(p)
     p.add_argument("--scenarios", choices=("test", "train"), default="test")
     p.add_argument(
         "--talents", metavar="S,C,R", help="with --policy: the design it flies (search speed, cruise m/s, range m)"
@@ -64,11 +66,11 @@ def run(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     import jax
 
-    from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy, random_policy
+    from swarmjax.env import SwarmEnv, greedy_policy, random_policy
     from swarmjax.env.types import TALENT_NAMES
     from swarmjax.maps import DEFAULT_MAP, open_map
-    from swarmjax.scenario.banks import scenario_bank
     from swarmjax.io import check_output_file, dumps
+    from swarmjax.scenario.missions import get_mission, mission_bank
     from swarmjax.study.evaluate import evaluate
 
     if args.replay:
@@ -78,9 +80,13 @@ def _evaluate(args: argparse.Namespace) -> int:
         from swarmjax.train.run import evaluation_map
 
         map_spec, transfer = evaluation_map(args.run, args.map, args.transfer)
-    city, _ = open_map(map_spec)
-    config = EnvConfig()
-    bank = scenario_bank(city, config, args.scenarios)
+    mission = args.mission
+    if args.run is not None:
+        from swarmjax.train.run import run_mission
+
+        mission = run_mission(args.run, args.mission)
+    city, bank = mission_bank(open_map(map_spec)[0], mission, args.scenarios)
+    config = get_mission(mission).config
     env = SwarmEnv(city, config, bank.generator())
     key = jax.random.key(args.seed)
     # A replay is episode 0 of the (chosen) seed: scenario 0, recorded by the evaluation itself.
@@ -108,7 +114,10 @@ def _evaluate(args: argparse.Namespace) -> int:
             replay=None if replay is None else (0, replay),
         )
         result["talents"] = dict(zip(TALENT_NAMES, map(float, params.talents)))
-    result |= {"policy": name, "scenarios": args.scenarios, "bank": bank.source, "map": map_spec or DEFAULT_MAP}
+    result |= {
+        "policy": name, "mission": get_mission(mission).name, "scenarios": args.scenarios, "bank": bank.source,
+        "map": map_spec or DEFAULT_MAP,
+    }
     if args.run is not None:
         result["transfer"] = transfer
     if args.replay:

@@ -133,16 +133,14 @@ def _show(args: argparse.Namespace) -> int:
 
 def _mission_stats(city, mission: str | None) -> tuple[dict, dict]:
     """The mission's layout on ``city`` (name, depot, suspect pool) and its banks' distances."""
-    from swarmjax.scenario.banks import SPLITS, mission_distances, scenario_bank
-    from swarmjax.scenario.missions import get_mission, mission_layout
+    from swarmjax.scenario.banks import SPLITS, mission_distances
+    from swarmjax.scenario.missions import get_mission, mission_bank
 
     chosen = get_mission(mission)
-    laid_out = mission_layout(city, chosen)
+    banks = {split: mission_bank(city, chosen, split) for split in SPLITS}
+    laid_out = banks["train"][0]
     layout = {"name": chosen.name, "depot": int(laid_out.depot), "suspect_pool": laid_out.n_buildings}
-    return layout, {
-        split: mission_distances(laid_out, scenario_bank(laid_out, chosen.config, split, ranges=chosen.ranges))
-        for split in SPLITS
-    }
+    return layout, {split: mission_distances(*banks[split]) for split in SPLITS}
 
 
 def _stats_text(split: str, d: dict) -> str:

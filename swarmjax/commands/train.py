@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from swarmjax.commands import add_mission_argument
 from swarmjax.train.config import MODES, PRESETS
 
 
@@ -52,6 +53,7 @@ def register(sub) -> None:
         "--set", dest="overrides", action="append", default=[], metavar="FIELD=VALUE",
         help="any other TrainConfig field (repeatable), e.g. --set lr=5e-4 --set greedy_prior=6",
     )
+    add_mission_argument(p)
     p.add_argument("--out", required=True, metavar="RUN", help="run directory")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
     p.add_argument(
@@ -74,12 +76,17 @@ def run(args: argparse.Namespace) -> int:
 
     if args.seeds < 1:
         raise SwarmjaxError("--seeds must be at least 1")
-    flags = {"mode": "use --mode", "total_steps": "use --steps", "train_scenarios": "use --train-scenarios"}
+    flags = {
+        "mode": "use --mode", "total_steps": "use --steps", "train_scenarios": "use --train-scenarios",
+        "mission": "use --mission",
+    }
     overrides = dict(parse_overrides(args.overrides, flags), mode=args.mode)
     if args.steps is not None:
         overrides["total_steps"] = args.steps
     if args.train_scenarios is not None:
         overrides["train_scenarios"] = args.train_scenarios
+    if args.mission is not None:
+        overrides["mission"] = args.mission
     config = preset(args.preset, **overrides)
     processes = join_processes(args.coordinator, args.num_processes, args.process_id)
     devices = parse_devices(args.devices, config.num_envs, processes)

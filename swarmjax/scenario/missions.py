@@ -203,3 +203,14 @@ def mission_layout(city: CityMap, mission: Mission) -> CityMap:
     else:
         depot = int(np.argmin(np.where(enough, np.abs(mean - mission.depot_distance_m), np.inf)))
     return city.replace(depot=jnp.int32(depot), bld_mask=jnp.asarray(pool[depot]))
+
+
+def mission_bank(city: CityMap, mission: str | Mission | None, split: str, size: int | None = None):
+    """``(laid_out_city, bank)``: the map as the mission lays it out (:func:`mission_layout`) and the
+    mission's ``split`` bank on it (:func:`~swarmjax.scenario.banks.scenario_bank` of its config
+    and ranges: the shipped files for ``rebuilt`` on the embedded map)."""
+    from swarmjax.scenario.banks import scenario_bank
+
+    chosen = get_mission(mission)
+    laid_out = mission_layout(city, chosen)
+    return laid_out, scenario_bank(laid_out, chosen.config, split, size=size, ranges=chosen.ranges)

@@ -32,6 +32,7 @@ from swarmjax.env.types import TALENT_NAMES
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import check_output_dir, write_json
 from swarmjax.runlock import locked
+from swarmjax.scenario.missions import DEFAULT_MISSION
 from swarmjax.study.stages import Stage, run_stages
 
 # TrainConfig fields the study owns, with how to change them instead of through ``overrides``.
@@ -39,6 +40,7 @@ STUDY_SETS = {
     "mode": "it trains both modes",
     "fixed_range_m": "the fixed design is StudyConfig.fixed_range_m",
     "total_steps": "use --steps",
+    "mission": "use --mission",
 }
 
 
@@ -59,6 +61,7 @@ class StudyConfig:
         steps: training decisions per seed (``None``: the preset's).
         seed: base PRNG seed.
         devices: devices each training splits its environment batch over.
+        mission: the named mission every stage runs (:mod:`swarmjax.scenario.missions`).
         overrides: further ``TrainConfig`` fields for both trainings, as ``(field, value)`` pairs
             (``swarmjax codesign --set``); the study itself sets ``mode``, ``fixed_range_m`` and,
             through ``steps``, ``total_steps``.
@@ -79,6 +82,7 @@ class StudyConfig:
     steps: int | None = None
     seed: int = 0
     devices: int = 1
+    mission: str = DEFAULT_MISSION
     overrides: tuple[tuple[str, Any], ...] = ()
 
     def train_config(self, mode: str):
@@ -87,17 +91,21 @@ class StudyConfig:
         clash = sorted(set(dict(self.overrides)) & set(STUDY_SETS))
         if clash:
             raise SwarmjaxError(f"the study sets {', '.join(clash)} itself; {STUDY_SETS[clash[0]]}")
-        overrides: dict[str, Any] = {**dict(self.overrides), "mode": mode, "fixed_range_m": self.fixed_range_m}
+        overrides: dict[str, Any] = {
+            **dict(self.overrides), "mode": mode, "fixed_range_m": self.fixed_range_m, "mission": self.mission
+        }
         if self.steps is not None:
             overrides["total_steps"] = self.steps
         return preset(self.preset, **overrides)
 
     def record(self) -> dict[str, Any]:
-        """What ``study.json`` holds; a study without overrides records none, so a folder written
-        without the field matches and stays reusable."""
+        """What ``study.json`` holds; a study without overrides, or on the default mission, records
+        none, so a folder written without the field matches and stays reusable."""
         record = dataclasses.asdict(self)
         if not self.overrides:
             del record["overrides"]
+        if self.mission == DEFAULT_MISSION:
+            del record["mission"]
         return record
 
 
@@ -131,7 +139,7 @@ def _stage_sensitivity(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     sens_cfg = SensitivityConfig(
         episodes=cfg.sensitivity_episodes, curve_points=cfg.sensitivity_points, range_m=cfg.fixed_range_m, seed=cfg.seed
     )
-    sensitivity = map_sensitivity(cfg.map_path, sens_cfg, results["pareto"]["model"])
+    sensitivity = map_sensitivity(cfg.map_path, sens_cfg, results["pareto"]["model"], mission=cfg.mission)
     written = write_sensitivity(folder, sensitivity)
     return {**sensitivity, "selection": select_fixed_design(sensitivity), "figure": written["figure"]}
 
@@ -183,18 +191,18 @@ def _stage_finalize(cfg: StudyConfig, folder: Path, results: dict) -> dict:
 
 
 def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
-    from swarmjax.env import EnvConfig, SwarmEnv
+    from swarmjax.env import SwarmEnv
     from swarmjax.env.baselines import greedy_policy, random_policy
     from swarmjax.env.render import plot_replay
     from swarmjax.figures import save_png
     from swarmjax.maps import open_map
-    from swarmjax.scenario.banks import outside_ranges, scenario_bank
+    from swarmjax.scenario.banks import outside_ranges
+    from swarmjax.scenario.missions import get_mission, mission_bank
     from swarmjax.study.evaluate import Entrant, evaluate_entrants
     from swarmjax.study.trained import run_entrant, run_result
 
-    city, _ = open_map(cfg.map_path)
-    env_config = EnvConfig()
-    bank = scenario_bank(city, env_config, "test")
+    city, bank = mission_bank(open_map(cfg.map_path)[0], cfg.mission, "test")
+    env_config = get_mission(cfg.mission).config
     env = SwarmEnv(city, env_config, generator=bank.generator())
     runs = {name: run_entrant(results[f"train_{name}"]["run"]) for name in ("codesign", "fixed")}
     entrants = {name: entrant for name, (entrant, _) in runs.items()}
@@ -222,7 +230,8 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
         write_json(folder / f"{name}.json", out[name])
     out["replays"] = written
     # Both trainings draw from the HARD ranges; these test scenarios lie outside them.
-    out["outside_training_ranges"] = [i for i, found in enumerate(outside_ranges(bank, env_config)) if found]
+    outside = outside_ranges(bank, env_config, get_mission(cfg.mission).ranges)
+    out["outside_training_ranges"] = [i for i, found in enumerate(outside) if found]
     return out
 
 

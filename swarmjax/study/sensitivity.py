@@ -206,12 +206,11 @@ def map_sensitivity(map_spec, cfg: SensitivityConfig, model_path=None, mission=N
     shipped one)."""
     from swarmjax.design.pareto import DEFAULT_PATH, load_pareto
     from swarmjax.maps import open_map
-    from swarmjax.scenario.banks import scenario_bank
-    from swarmjax.scenario.missions import get_mission, mission_layout
+    from swarmjax.scenario.missions import get_mission, mission_bank
 
     chosen = get_mission(mission)
-    city = mission_layout(open_map(map_spec)[0], chosen)
-    bank = scenario_bank(city, chosen.config, "train", ranges=chosen.ranges).generator()
+    city, bank = mission_bank(open_map(map_spec)[0], chosen, "train")
+    bank = bank.generator()
     model = load_pareto(DEFAULT_PATH if model_path is None else model_path)
     return {"mission": chosen.name, **talent_sensitivity(SwarmEnv(city, chosen.config, bank), bank, model, cfg)}
 

@@ -13,6 +13,7 @@ from typing import Any
 from swarmjax.errors import SwarmjaxError
 from swarmjax.policy.actor_critic import NetworkConfig
 from swarmjax.scenario.banks import MAX_TRAIN_SCENARIOS
+from swarmjax.scenario.missions import DEFAULT_MISSION, get_mission
 
 MODES = ("codesign", "fixed")
 
@@ -55,6 +56,8 @@ class TrainConfig:
         kickstart_fraction: share of the updates over which that weight falls linearly to 0.
         train_scenarios: training bank size: the paper's 30, or more scenarios drawn from the same
             distribution (:func:`~swarmjax.scenario.banks.scenario_bank`).
+        mission: the named mission trained on (:mod:`swarmjax.scenario.missions`): its physics,
+            its scenario distribution, its depot.
     """
 
     mode: str = "codesign"
@@ -78,6 +81,7 @@ class TrainConfig:
     train_scenarios: int = 30
     kickstart_coef: float = 0.0
     kickstart_fraction: float = 0.5
+    mission: str = DEFAULT_MISSION
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
@@ -93,6 +97,7 @@ class TrainConfig:
             raise SwarmjaxError(
                 f"TrainConfig.train_scenarios must be 1..{MAX_TRAIN_SCENARIOS}, got {self.train_scenarios}"
             )
+        get_mission(self.mission)  # an unknown name is refused here, before anything runs
         if self.kickstart_coef < 0:
             raise SwarmjaxError(f"TrainConfig.kickstart_coef must be non-negative, got {self.kickstart_coef}")
         if not 0 < self.kickstart_fraction <= 1:

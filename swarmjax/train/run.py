@@ -40,7 +40,7 @@ from jax.sharding import Mesh, PartitionSpec
 
 from swarmjax._compile import RUN_ONCE, cpu_tuned_jit
 from swarmjax.devices import divisor_at_most, use_devices
-from swarmjax.env import AutoResetWrapper, EnvConfig
+from swarmjax.env import AutoResetWrapper
 from swarmjax.env.types import TALENT_NAMES, Observation
 from swarmjax.errors import SwarmjaxError
 from swarmjax.figures import save_png
@@ -67,36 +67,38 @@ RUN_DIRS = ("checkpoints",)
 
 def build_env(
     map_path: str | None,
-    env_config: EnvConfig = EnvConfig(),
+    mission: str | None = None,
     *,
     fresh_victims: bool = True,
     train_scenarios: int | None = None,
 ) -> AutoResetWrapper:
-    """The auto-resetting training environment: the map's training scenario bank (of
-    ``train_scenarios`` scenarios, default the paper's 30), by default with the victim's building
-    drawn afresh among each scenario's suspects every episode (see :class:`BankGenerator` and
-    ``TrainConfig.fresh_victims``). Kept per process: a sampled bank of 1,000 scenarios takes
-    seconds to route, and a study's two trainings fly the same bank."""
+    """The auto-resetting training environment: the map's training scenario bank of a named
+    mission (default the default mission; of ``train_scenarios`` scenarios, default the paper's
+    30), by default with the victim's building drawn afresh among each scenario's suspects every
+    episode (see :class:`BankGenerator` and ``TrainConfig.fresh_victims``). Kept per process: a
+    sampled bank of 1,000 scenarios takes seconds to route, and a study's two trainings fly the
+    same bank."""
     from swarmjax.scenario.banks import SPLITS
+    from swarmjax.scenario.missions import get_mission
 
     # One cache key per environment, however the call spells it (the default bank is the paper's 30).
     size = SPLITS["train"][0] if train_scenarios is None else train_scenarios
-    return _cached_env(map_path, env_config, fresh_victims, size)
+    return _cached_env(map_path, get_mission(mission).name, fresh_victims, size)
 
 
 @functools.lru_cache(maxsize=4)
-def _cached_env(
-    map_path: str | None, env_config: EnvConfig, fresh_victims: bool, train_scenarios: int
-) -> AutoResetWrapper:
+def _cached_env(map_path: str | None, mission: str, fresh_victims: bool, train_scenarios: int) -> AutoResetWrapper:
     from swarmjax.env.make import make
 
-    env, _ = make(map_path, "train", config=env_config, size=train_scenarios, fresh_victims=fresh_victims)
+    env, _ = make(map_path, "train", mission=mission, size=train_scenarios, fresh_victims=fresh_victims)
     return AutoResetWrapper(env)
 
 
 def training_env(config: TrainConfig, map_path: str | None) -> AutoResetWrapper:
     """:func:`build_env` as ``config`` asks for it."""
-    return build_env(map_path, fresh_victims=config.fresh_victims, train_scenarios=config.train_scenarios)
+    return build_env(
+        map_path, config.mission, fresh_victims=config.fresh_victims, train_scenarios=config.train_scenarios
+    )
 
 
 def talent_space(config: TrainConfig, model_path: str | Path | None = None) -> dict[str, Any]:
@@ -295,6 +297,17 @@ def _run_meta(config: TrainConfig, map_path: str | None, seeds: int, devices: in
         "seed": seed,
         "chunk_updates": chunk,
     }
+
+
+def run_mission(run_dir: str | Path, requested: str | None) -> str:
+    """The mission a run was trained on (its ``config.json``); another ``requested`` one is refused,
+    as a run tested on other physics or other scenarios scores what it would there, not what it learned."""
+    from swarmjax.scenario.missions import get_mission
+
+    trained = get_mission(read_meta(run_dir)["train"].get("mission")).name
+    if requested is not None and get_mission(requested).name != trained:
+        raise SwarmjaxError(f"{str(run_dir)!r} was trained on mission {trained}, not {requested}")
+    return trained
 
 
 def read_meta(run_dir: str | Path) -> dict:
