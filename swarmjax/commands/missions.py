@@ -20,6 +20,10 @@ def register(sub) -> None:
     p.add_argument("--episodes", type=int, default=500, help="greedy episodes per talent point (default 500)")
     p.add_argument("--points", type=int, default=5, help="points along the 5 km curve (default 5)")
     p.add_argument("--grid", type=int, default=3, help="the decoder-square grid is GRID x GRID points (default 3)")
+    p.add_argument(
+        "--mission", dest="missions", action="append", metavar="NAME",
+        help="measure only this member of the family (repeatable; default: every member)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run)
 
@@ -29,6 +33,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from swarmjax.cli import progress_line
     from swarmjax.io import check_output_dir
+    from swarmjax.errors import SwarmjaxError
     from swarmjax.scenario.missions import mission_family
     from swarmjax.study.mission_map import mission_map, write_mission_map
     from swarmjax.study.sensitivity import SensitivityConfig
@@ -36,6 +41,12 @@ def _run(args: argparse.Namespace) -> int:
     cfg = SensitivityConfig(episodes=args.episodes, curve_points=args.points, grid=args.grid)
     check_output_dir(args.out, ("missions.json", "fig_missions.png"))
     family = mission_family()
+    if args.missions:
+        unknown = sorted(set(args.missions) - {m.name for m in family})
+        if unknown:
+            raise SwarmjaxError(f"not a member of the family: {', '.join(unknown)}; members: "
+                                f"{', '.join(m.name for m in family)}")
+        family = tuple(m for m in family if m.name in args.missions)
     bar = tqdm(total=len(family), unit="mission", dynamic_ncols=True, disable=args.json)
 
     def progress(row: dict) -> None:
