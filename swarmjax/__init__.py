@@ -7,7 +7,9 @@ The top level holds what a user reaches for first (imported on first use, so ``i
 starts no JAX): :func:`make`, :func:`rollout` and :func:`load_policy` (:mod:`swarmjax.api`), and the
 design layer's entry points: :func:`default_pareto` (the shipped talent Pareto model),
 :func:`fit_pareto`, :func:`decode` (a point of the unit square to talents on the front) and
-:func:`finalize` (MDPSO: a morphology that delivers given talents).
+:func:`finalize` (MDPSO: a morphology that delivers given talents). ``import swarmjax`` also
+registers the Gymnasium environment ``swarmjax/SwarmCAE-v0`` (:mod:`swarmjax.env.gym`), so
+``import gymnasium as gym, swarmjax`` is all that ``gym.make("swarmjax/SwarmCAE-v0")`` needs.
 
 The pipeline (paper Fig. 2) flows one way through the subpackages:
 
@@ -20,6 +22,8 @@ The pipeline (paper Fig. 2) flows one way through the subpackages:
 """
 
 import importlib
+import importlib.util
+import sys
 
 __version__ = "0.1.0"
 
@@ -45,3 +49,56 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_EXPORTS))
+
+
+# Gymnasium's registry lives in the gymnasium package, whose import (numpy, its spaces and vector
+# modules) costs far more than ``import swarmjax``. So the environment is registered at once when
+# gymnasium is loaded, and otherwise by a finder on ``sys.meta_path`` right after the gymnasium
+# package has run. The entry points are strings: the adapters (and JAX) load only when ``gym.make``
+# builds an environment. The code lives here, not in a submodule, as a second module file costs
+# more to import than this code.
+
+_GYM_ENV_ID = "swarmjax/SwarmCAE-v0"
+
+
+def _register_gym_env() -> None:
+    """Adds ``swarmjax/SwarmCAE-v0`` to Gymnasium's registry unless it is there (no override warning)."""
+    from gymnasium.envs.registration import register, registry
+
+    if _GYM_ENV_ID not in registry:
+        register(_GYM_ENV_ID, "swarmjax.env.gym:SwarmGymEnv", vector_entry_point="swarmjax.env.gym:SwarmVectorEnv")
+
+
+class _RegisterOnGymnasiumImport:
+    """A ``sys.meta_path`` finder (duck-typed: importing ``importlib.abc`` costs more than swarmjax) that
+    finds ``gymnasium`` as the other finders do, with a loader that registers after running it."""
+
+    def find_spec(self, fullname, path, target=None):
+        if fullname != "gymnasium":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(fullname)
+        if spec is not None and spec.loader is not None:
+            spec.loader = _ThenRegister(spec.loader)
+        return spec
+
+
+class _ThenRegister:
+    """Runs the ``gymnasium`` package with its own loader (which the module keeps), then registers."""
+
+    def __init__(self, loader):
+        self.loader = loader
+
+    def create_module(self, spec):
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module) -> None:
+        module.__loader__ = module.__spec__.loader = self.loader
+        self.loader.exec_module(module)
+        _register_gym_env()
+
+
+if "gymnasium" in sys.modules:
+    _register_gym_env()
+else:
+    sys.meta_path.insert(0, _RegisterOnGymnasiumImport())

@@ -1,5 +1,10 @@
-"""The Gymnasium adapters: registered, gymnasium's own environment checker passes, whole episodes
-play, seeding follows Gymnasium, and the vector env matches the single env step for step."""
+"""The Gymnasium adapters: registered by ``import swarmjax``, gymnasium's own environment checker
+passes, whole episodes play, seeding follows Gymnasium, and the vector env matches the single env
+step for step."""
+
+import subprocess
+import sys
+import textwrap
 
 import gymnasium as gym
 import jax
@@ -7,8 +12,10 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from swarmjax.env.gym import ENV_ID, SwarmGymEnv, SwarmVectorEnv
+from swarmjax.env.gym import SwarmGymEnv, SwarmVectorEnv
 from adapter_env import small_env_setup
+
+ENV_ID = "swarmjax/SwarmCAE-v0"
 
 
 @pytest.fixture(scope="module")
@@ -19,6 +26,57 @@ def setup():
 @pytest.fixture(scope="module")
 def gym_env(setup):
     return gym.make(ENV_ID, **setup)
+
+
+def _python(code: str) -> None:
+    """Runs ``code`` in a fresh interpreter, which fails the test if the code fails."""
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_import_gymnasium_and_swarmjax_is_all_gym_make_needs():
+    _python("""
+        import gymnasium, swarmjax
+        from gymnasium.utils.env_checker import check_env
+
+        env = gymnasium.make("swarmjax/SwarmCAE-v0")
+        check_env(env.unwrapped, skip_render_check=True)
+    """)
+
+
+def test_import_swarmjax_registers_on_gymnasium_import_without_loading_the_adapter():
+    _python("""
+        import sys, warnings
+        import swarmjax
+        assert not {"gymnasium", "jax", "swarmjax.env.gym"} & set(sys.modules)
+
+        import gymnasium
+
+        spec = gymnasium.spec("swarmjax/SwarmCAE-v0")
+        assert (spec.entry_point, spec.vector_entry_point) == (
+            "swarmjax.env.gym:SwarmGymEnv", "swarmjax.env.gym:SwarmVectorEnv"
+        )
+        assert gymnasium.__spec__.loader is gymnasium.__loader__ and "swarmjax.env.gym" not in sys.modules
+        with warnings.catch_warnings(record=True) as caught:  # registering again changes nothing
+            warnings.simplefilter("always")
+            swarmjax._register_gym_env()
+        assert not caught, [str(w.message) for w in caught]
+        assert gymnasium.spec("swarmjax/SwarmCAE-v0") is spec
+    """)
+
+
+def test_a_module_prefixed_id_imports_swarmjax_and_reaches_the_adapter():
+    _python("""
+        import gymnasium
+        from swarmjax.errors import SwarmjaxError
+
+        try:  # an unknown map: the adapter is found and raises before building anything
+            gymnasium.make("swarmjax:swarmjax/SwarmCAE-v0", city="atlantis")
+        except SwarmjaxError as e:
+            assert "atlantis" in str(e)
+        else:
+            raise AssertionError("the adapter did not run")
+    """)
 
 
 def test_check_env_passes(gym_env):

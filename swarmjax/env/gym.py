@@ -1,10 +1,9 @@
 """Gymnasium adapters: one :class:`SwarmEnv` behind ``gymnasium.Env``, and a batch of them behind
 ``gymnasium.vector.VectorEnv`` backed by the ``vmap``-ped simulator (for SB3 and friends).
 
-Importing this module registers ``swarmjax/SwarmCAE-v0``::
+``import swarmjax`` registers them as ``swarmjax/SwarmCAE-v0``::
 
-    import gymnasium as gym
-    import swarmjax.env.gym  # noqa: F401 - registers the environment
+    import gymnasium as gym, swarmjax
     env = gym.make("swarmjax/SwarmCAE-v0")                         # the default map, training bank
     envs = gym.make_vec("swarmjax/SwarmCAE-v0", num_envs=64, vectorization_mode="vector_entry_point")
 
@@ -38,9 +37,6 @@ from swarmjax.maps.citymap import CityMap
 
 #: Float features are normalised to about [-1, 1] (talents outside their bounds may exceed it).
 _BOUND = 10.0
-
-#: The registered id.
-ENV_ID = "swarmjax/SwarmCAE-v0"
 
 
 def _simulator(city, config: EnvConfig, generator, params) -> tuple[SwarmEnv, EnvParams]:
@@ -253,6 +249,3 @@ class SwarmVectorEnv(gym.vector.VectorEnv):
     def action_masks(self) -> np.ndarray:
         """``bool[num_envs, 3 * B]`` valid actions of each environment's current decision."""
         return self._mask.astype(bool)
-
-
-gym.register(id=ENV_ID, entry_point=SwarmGymEnv, vector_entry_point=SwarmVectorEnv)
