@@ -8,6 +8,7 @@ issue's 20 with ``SWARMJAX_KILLS=20``).
 """
 
 import json
+import logging
 import os
 import random
 import shutil
@@ -79,6 +80,20 @@ def errors(capsys) -> list[str]:
 
 
 # 1. One writer per output folder.
+
+
+def test_a_reader_opens_checkpoints_without_orbax_warnings_and_other_absl_warnings_still_show(tmp_path, caplog):
+    writer = CheckpointStore(tmp_path / "checkpoints")
+    writer.save(1, {"params": {"w": np.ones(3, np.float32)}})
+    writer.close()
+    caplog.clear()
+    reader = CheckpointStore(tmp_path / "checkpoints", writable=False)
+    assert reader.restore_params()["w"].shape == (3,)
+    logging.getLogger("absl").warning("a real warning")
+    reader.close()
+    assert [(r.name, r.getMessage()) for r in caplog.records if r.levelno >= logging.WARNING] == [
+        ("absl", "a real warning")
+    ]
 
 
 def test_a_second_writer_is_refused_while_another_process_holds_the_folder(tiny, tmp_path, capsys):

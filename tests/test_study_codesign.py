@@ -2,6 +2,7 @@
 
 import contextlib
 import json
+import logging
 import random
 
 import numpy as np
@@ -17,8 +18,27 @@ TIMING_KEYS = {"pareto", "sensitivity", "train_codesign", "train_fixed", "finali
 EVAL_KEYS = {"episodes", "success_rate", "reward_mean", "survival_rate", "completion_time_s", "ci95"}
 
 
+class AbslWarnings(logging.Handler):
+    """Collects the warnings logged through ``absl`` (orbax's logger), which print as ``WARNING:absl:``."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.messages = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
+def absl_warnings():
+    handler, absl_logger = AbslWarnings(), logging.getLogger("absl")
+    absl_logger.addHandler(handler)
+    yield handler.messages
+    absl_logger.removeHandler(handler)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory, absl_warnings):
     out = tmp_path_factory.mktemp("study")
     cfg = StudyConfig(
         preset="quick", seeds=1, episodes=8, steps=4096, pareto_runs=2, pareto_pop=24, pareto_gens=6,
@@ -58,6 +78,10 @@ def test_the_report_names_the_sensitivity_the_fixed_designs_choice_and_the_paire
     assert set(report["decisions_per_episode"]) == {"codesign", "fixed"}
     assert all(v > 1 for v in report["decisions_per_episode"].values())
     assert (out / report["figures"]["sensitivity"]).is_file()
+
+
+def test_the_study_restores_its_checkpoints_without_absl_warnings(study, absl_warnings):
+    assert absl_warnings == []
 
 
 def test_rerun_reuses_every_stage(study):

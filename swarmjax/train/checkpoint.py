@@ -15,8 +15,10 @@ does not restore is reported and passed over for the next older one, and a write
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import logging
 import os
 import shutil
 from pathlib import Path
@@ -52,14 +54,21 @@ class CheckpointStore:
             self.directory.mkdir(parents=True, exist_ok=True)
             for leftover in self.directory.glob(f"*{TMP_SUFFIX}*"):
                 shutil.rmtree(leftover)
+        # A reader asks for what orbax gives a read-only manager (no saves, no pruning, no
+        # directory), so orbax has nothing to override and warn about.
         options = ocp.CheckpointManagerOptions(
-            max_to_keep=max_to_keep, create=writable, read_only=not writable, enable_async_checkpointing=False
+            max_to_keep=max_to_keep if writable else None,
+            save_interval_steps=1 if writable else 0,
+            create=writable,
+            read_only=not writable,
+            enable_async_checkpointing=False,
         )
         self._manager = None
         if writable or self.directory.is_dir():
-            self._manager = ocp.CheckpointManager(
-                self.directory, options=options, item_handlers=ocp.StandardCheckpointHandler()
-            )
+            with _without_read_only_notice():
+                self._manager = ocp.CheckpointManager(
+                    self.directory, options=options, item_handlers=ocp.StandardCheckpointHandler()
+                )
 
     def steps(self) -> list[int]:
         """The complete checkpoints' update counts, oldest first (a killed save's leftovers are not among them)."""
@@ -172,6 +181,25 @@ class CheckpointStore:
     def close(self) -> None:
         if self._manager is not None:
             self._manager.close()
+
+
+class _ReadOnlyNotice(logging.Filter):
+    """Drops the warning with which orbax's read-only ``CheckpointManager`` says it is read-only:
+    a reader opens it so on purpose. Every other record passes."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.msg != "Given directory is read only=%s"
+
+
+@contextlib.contextmanager
+def _without_read_only_notice():
+    """Applies :class:`_ReadOnlyNotice` to the ``absl`` logger (orbax's) for the ``with`` body."""
+    notice, absl_logger = _ReadOnlyNotice(), logging.getLogger("absl")
+    absl_logger.addFilter(notice)
+    try:
+        yield
+    finally:
+        absl_logger.removeFilter(notice)
 
 
 def _reason(err: Exception) -> str:
