@@ -163,7 +163,14 @@ def test_the_report_sets_the_study_beside_the_papers_numbers(study):
     }
     further = report["talents"]["range_m"] > report["fixed_talents"]["range_m"]
     assert ("range +" in rows["learned talents against the fixed design"]["swarmjax"]) == further
-    assert "## Against the paper" in (out / "report.md").read_text()
+    assert report["paper_network"] is False  # the quick preset's network
+    markdown = (out / "report.md").read_text()
+    assert "## Against the paper" in markdown
+    for row in report["against_paper"]:  # report.md holds the table the CLI prints
+        assert f"| {row['quantity']} | {row['paper']} | {row['swarmjax']} |" in markdown
+    assert "speed and a smaller network together" in rows["training time per decision, this study's smaller network"][
+        "swarmjax"
+    ]
 
 
 def test_the_report_says_which_test_scenarios_decide_the_comparison(study):
@@ -192,24 +199,49 @@ def _summary(success, talents):
     return {"success_rate": success, "talents": dict(zip(("search_speed", "cruise_speed_mps", "range_m"), talents))}
 
 
+def _against_paper(codesign_talents=(0.3, 24.0, 12_000.0), paper_network=False) -> dict[str, str]:
+    """:func:`paper_comparison`'s ``swarmjax`` cells of a made-up study: 9,000 co-design decisions in 9 s."""
+    c, f = _summary(0.7, codesign_talents), _summary(0.6, (0.6, 30.0, 5_000.0))
+    report = {
+        "codesign": c, "fixed": f, "talents": c["talents"], "fixed_talents": f["talents"],
+        "training": {"codesign": {"episodes": 1_000, "decisions": 9_000}},
+        "timings_s": {"train_codesign": 9.0, "total": 36.0}, "paper_network": paper_network,
+    }
+    return {row["quantity"]: row["swarmjax"] for row in paper_comparison(report)}
+
+
 @pytest.mark.parametrize("codesign_talents, verdicts", [
     ((0.3, 24.0, 12_000.0), ("as the paper",) * 3),  # the paper's design: further, slower, a lighter sensor
     ((0.9, 31.0, 4_000.0), ("unlike the paper",) * 3),
 ])
 def test_the_talent_row_says_which_way_each_talent_moved_from_the_fixed_design(codesign_talents, verdicts):
-    c, f = _summary(0.7, codesign_talents), _summary(0.6, (0.6, 30.0, 5_000.0))
-    report = {
-        "codesign": c, "fixed": f, "talents": c["talents"], "fixed_talents": f["talents"],
-        "training": {"codesign": {"episodes": 1_000, "decisions": 9_000}},
-        "timings_s": {"train_codesign": 9.0, "total": 36.0},
-    }
-    rows = {row["quantity"]: row["swarmjax"] for row in paper_comparison(report)}
+    rows = _against_paper(codesign_talents)
     moves = rows["learned talents against the fixed design"].split(", ")
     assert [m.split("(")[1].rstrip(")") for m in moves] == list(verdicts)
     assert rows["co-design minus fixed"] == "+10.0 points"
     assert rows["training time per episode"] == "9.00 ms"
-    assert rows["training time per decision"].startswith("1.00 ms (192x faster)")
-    assert rows["whole study"] == "36.0 s (16010x faster)"
+
+
+def test_a_smaller_network_gets_no_like_for_like_rate_and_its_ratios_say_what_they_mix():
+    rows = _against_paper(paper_network=False)
+    assert rows["training time per decision, the paper's network"].startswith(
+        "not measured by this study (a smaller network); `swarmjax bench train --preset paper` measures it"
+    )
+    assert rows["training time per decision, this study's smaller network"] == (
+        "1.00 ms (192x less time: speed and a smaller network together)"
+    )
+    assert rows["whole study"] == (
+        "36.0 s (16010x less time, for 9,000 co-design decisions of a smaller network against the paper's 3,000,000)"
+    )
+
+
+def test_the_papers_network_gets_the_like_for_like_rate():
+    rows = _against_paper(paper_network=True)
+    assert rows["training time per decision, the paper's network"] == (
+        "1.00 ms (192x faster: the same network, like for like)"
+    )
+    assert "training time per decision, this study's smaller network" not in rows
+    assert "of the paper's network against the paper's 3,000,000)" in rows["whole study"]
 
 
 def test_overrides_reach_both_trainings_but_not_what_the_study_sets(tmp_path):

@@ -225,7 +225,6 @@ def paper_comparison(report: dict[str, Any]) -> list[dict[str, str]]:
     )
     episodes, decisions = (report["training"]["codesign"][k] for k in ("episodes", "decisions"))
     train_s, total_s = report["timings_s"]["train_codesign"], report["timings_s"]["total"]
-    paper_decision_s = paper.STAGE_SECONDS["train_codesign"] / paper.CODESIGN_STEPS
     return [
         {"quantity": "co-design success rate (test bank)", "paper": f"{100 * pc:.0f} %",
          "swarmjax": f"{100 * c:.1f} %"},
@@ -237,13 +236,40 @@ def paper_comparison(report: dict[str, Any]) -> list[dict[str, str]]:
          "swarmjax": f"{episodes:,}"},
         {"quantity": "training time per episode", "paper": f"{paper.SECONDS_PER_EPISODE} s",
          "swarmjax": f"{1e3 * train_s / max(episodes, 1):.2f} ms"},
-        # The paper's episodes run about 55 decisions, ours about 9: per decision is the fair rate.
-        {"quantity": "training time per decision", "paper": f"{1e3 * paper_decision_s:.0f} ms",
-         "swarmjax": f"{1e3 * train_s / max(decisions, 1):.2f} ms "
-                     f"({paper_decision_s * decisions / train_s:.0f}x faster)"},
-        {"quantity": "whole study", "paper": duration_text(paper.STAGE_SECONDS["total"]),
-         "swarmjax": f"{duration_text(total_s)} ({paper.STAGE_SECONDS['total'] / total_s:.0f}x faster)"},
+        *_speed_rows(report["paper_network"], decisions, train_s, total_s),
     ]
+
+
+def _speed_rows(paper_network: bool, decisions: int, train_s: float, total_s: float) -> list[dict[str, str]]:
+    """The training rate and the whole study's time against the paper's, each ratio saying what it compares.
+
+    Per decision is the fair rate (the paper's episodes run about 55 decisions, ours about 9), and
+    it is like for like only for the paper's network: a smaller one needs fewer FLOPs per decision,
+    and a ratio of its time mixes speed with a smaller experiment. ``paper_network``: whether the
+    study trained the paper preset's network.
+    """
+    paper_decision_s = paper.STAGE_SECONDS["train_codesign"] / paper.CODESIGN_STEPS
+    paper_ms = f"{1e3 * paper_decision_s:.0f} ms"
+    ms = f"{1e3 * train_s / max(decisions, 1):.2f} ms"
+    ratio = f"{paper_decision_s * decisions / train_s:.0f}x"
+    if paper_network:
+        rows = [{"quantity": "training time per decision, the paper's network", "paper": paper_ms,
+                 "swarmjax": f"{ms} ({ratio} faster: the same network, like for like)"}]
+    else:
+        rows = [
+            {"quantity": "training time per decision, the paper's network", "paper": paper_ms,
+             "swarmjax": "not measured by this study (a smaller network); `swarmjax bench train "
+                         "--preset paper` measures it (docs/benchmarks.md records a run)"},
+            {"quantity": "training time per decision, this study's smaller network", "paper": paper_ms,
+             "swarmjax": f"{ms} ({ratio} less time: speed and a smaller network together)"},
+        ]
+    network = "the paper's network" if paper_network else "a smaller network"
+    rows.append(
+        {"quantity": "whole study", "paper": duration_text(paper.STAGE_SECONDS["total"]),
+         "swarmjax": f"{duration_text(total_s)} ({paper.STAGE_SECONDS['total'] / total_s:.0f}x less time, for "
+                     f"{decisions:,} co-design decisions of {network} against the paper's {paper.CODESIGN_STEPS:,})"}
+    )
+    return rows
 
 
 def comparison_text(rows: list[dict[str, str]]) -> str:
@@ -259,6 +285,7 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     from swarmjax.bench.common import device_info
     from swarmjax.design.pareto import load_pareto
     from swarmjax.study.drawing import plot_quadcopters
+    from swarmjax.train.config import PAPER
 
     root = Path(root)
     # Stage summaries also carry their "seconds"; keep only the per-policy entries.
@@ -324,6 +351,8 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     }
     if by_scenario:
         report["scenarios"] = scenario_split(ev, outside)
+    # Only the paper's network makes the training rate a like-for-like comparison with the paper's.
+    report["paper_network"] = cfg.train_config("codesign").network == PAPER.network
     report["against_paper"] = paper_comparison(report)
     write_json(root / "report.json", report)
     write_text(root / "report.md", _markdown(report, results))
@@ -468,9 +497,7 @@ def _markdown(r: dict, results: dict) -> str:
     for label, ours, theirs in rows:
         theirs_text = duration_text(ps[theirs]) if theirs else "not reported"
         lines.append(f"| {label} | {duration_text(ts[ours])} | {theirs_text} |")
-    speedup = ps["total"] / ts["total"]
-    lines += ["", f"Total speed-up over the paper's {duration_text(ps['total'])}: {speedup:.0f}x.", ""]
-    lines += ["## Against the paper", "", "| | paper | swarmjax |", "|---|---|---|"]
+    lines += ["", "## Against the paper", "", "| | paper | swarmjax |", "|---|---|---|"]
     lines += [f"| {row['quantity']} | {row['paper']} | {row['swarmjax']} |" for row in r["against_paper"]]
     lines.append("")
     return "\n".join(lines)
