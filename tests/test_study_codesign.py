@@ -168,9 +168,8 @@ def test_the_report_sets_the_study_beside_the_papers_numbers(study):
     assert "## Against the paper" in markdown
     for row in report["against_paper"]:  # report.md holds the table the CLI prints
         assert f"| {row['quantity']} | {row['paper']} | {row['swarmjax']} |" in markdown
-    assert "speed and a smaller network together" in rows["training time per decision, this study's smaller network"][
-        "swarmjax"
-    ]
+    smaller = rows["training time per decision, this study's smaller network"]["swarmjax"]
+    assert "speed and a smaller network together" in smaller
 
 
 def test_the_report_says_which_test_scenarios_decide_the_comparison(study):
