@@ -22,7 +22,6 @@ The pipeline (paper Fig. 2) flows one way through the subpackages:
 """
 
 import importlib
-import importlib.util
 import sys
 
 __version__ = "0.1.0"
@@ -70,30 +69,25 @@ def _register_gym_env() -> None:
 
 
 class _RegisterOnGymnasiumImport:
-    """A ``sys.meta_path`` finder (duck-typed: importing ``importlib.abc`` costs more than swarmjax) that
-    finds ``gymnasium`` as the other finders do, with a loader that registers after running it."""
+    """The ``sys.meta_path`` finder, then the loader, of ``gymnasium`` (duck-typed: importing ``importlib.abc``
+    costs more than swarmjax): finds it as the other finders do, runs it with its own loader, then registers."""
 
     def find_spec(self, fullname, path, target=None):
         if fullname != "gymnasium":
             return None
+        import importlib.util
+
         sys.meta_path.remove(self)
         spec = importlib.util.find_spec(fullname)
         if spec is not None and spec.loader is not None:
-            spec.loader = _ThenRegister(spec.loader)
+            self.loader, spec.loader = spec.loader, self
         return spec
-
-
-class _ThenRegister:
-    """Runs the ``gymnasium`` package with its own loader (which the module keeps), then registers."""
-
-    def __init__(self, loader):
-        self.loader = loader
 
     def create_module(self, spec):
         return self.loader.create_module(spec)
 
     def exec_module(self, module) -> None:
-        module.__loader__ = module.__spec__.loader = self.loader
+        module.__loader__ = module.__spec__.loader = self.loader  # the module keeps gymnasium's own loader
         self.loader.exec_module(module)
         _register_gym_env()
 
