@@ -2,6 +2,7 @@
 
 import contextlib
 import json
+import logging
 import random
 
 import numpy as np
@@ -17,8 +18,27 @@ TIMING_KEYS = {"pareto", "sensitivity", "train_codesign", "train_fixed", "finali
 EVAL_KEYS = {"episodes", "success_rate", "reward_mean", "survival_rate", "completion_time_s", "ci95"}
 
 
+class AbslWarnings(logging.Handler):
+    """Collects the warnings logged through ``absl`` (orbax's logger), which print as ``WARNING:absl:``."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.messages = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
+def absl_warnings():
+    handler, absl_logger = AbslWarnings(), logging.getLogger("absl")
+    absl_logger.addHandler(handler)
+    yield handler.messages
+    absl_logger.removeHandler(handler)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory, absl_warnings):
     out = tmp_path_factory.mktemp("study")
     cfg = StudyConfig(
         preset="quick", seeds=1, episodes=8, steps=4096, pareto_runs=2, pareto_pop=24, pareto_gens=6,
@@ -58,6 +78,10 @@ def test_the_report_names_the_sensitivity_the_fixed_designs_choice_and_the_paire
     assert set(report["decisions_per_episode"]) == {"codesign", "fixed"}
     assert all(v > 1 for v in report["decisions_per_episode"].values())
     assert (out / report["figures"]["sensitivity"]).is_file()
+
+
+def test_the_study_restores_its_checkpoints_without_absl_warnings(study, absl_warnings):
+    assert absl_warnings == []
 
 
 def test_rerun_reuses_every_stage(study):
@@ -139,7 +163,13 @@ def test_the_report_sets_the_study_beside_the_papers_numbers(study):
     }
     further = report["talents"]["range_m"] > report["fixed_talents"]["range_m"]
     assert ("range +" in rows["learned talents against the fixed design"]["swarmjax"]) == further
-    assert "## Against the paper" in (out / "report.md").read_text()
+    assert report["paper_network"] is False  # the quick preset's network
+    markdown = (out / "report.md").read_text()
+    assert "## Against the paper" in markdown
+    for row in report["against_paper"]:  # report.md holds the table the CLI prints
+        assert f"| {row['quantity']} | {row['paper']} | {row['swarmjax']} |" in markdown
+    smaller = rows["training time per decision, this study's smaller network"]["swarmjax"]
+    assert "speed and a smaller network together" in smaller
 
 
 def test_the_report_says_which_test_scenarios_decide_the_comparison(study):
@@ -168,24 +198,49 @@ def _summary(success, talents):
     return {"success_rate": success, "talents": dict(zip(("search_speed", "cruise_speed_mps", "range_m"), talents))}
 
 
+def _against_paper(codesign_talents=(0.3, 24.0, 12_000.0), paper_network=False) -> dict[str, str]:
+    """:func:`paper_comparison`'s ``swarmjax`` cells of a made-up study: 9,000 co-design decisions in 9 s."""
+    c, f = _summary(0.7, codesign_talents), _summary(0.6, (0.6, 30.0, 5_000.0))
+    report = {
+        "codesign": c, "fixed": f, "talents": c["talents"], "fixed_talents": f["talents"],
+        "training": {"codesign": {"episodes": 1_000, "decisions": 9_000}},
+        "timings_s": {"train_codesign": 9.0, "total": 36.0}, "paper_network": paper_network,
+    }
+    return {row["quantity"]: row["swarmjax"] for row in paper_comparison(report)}
+
+
 @pytest.mark.parametrize("codesign_talents, verdicts", [
     ((0.3, 24.0, 12_000.0), ("as the paper",) * 3),  # the paper's design: further, slower, a lighter sensor
     ((0.9, 31.0, 4_000.0), ("unlike the paper",) * 3),
 ])
 def test_the_talent_row_says_which_way_each_talent_moved_from_the_fixed_design(codesign_talents, verdicts):
-    c, f = _summary(0.7, codesign_talents), _summary(0.6, (0.6, 30.0, 5_000.0))
-    report = {
-        "codesign": c, "fixed": f, "talents": c["talents"], "fixed_talents": f["talents"],
-        "training": {"codesign": {"episodes": 1_000, "decisions": 9_000}},
-        "timings_s": {"train_codesign": 9.0, "total": 36.0},
-    }
-    rows = {row["quantity"]: row["swarmjax"] for row in paper_comparison(report)}
+    rows = _against_paper(codesign_talents)
     moves = rows["learned talents against the fixed design"].split(", ")
     assert [m.split("(")[1].rstrip(")") for m in moves] == list(verdicts)
     assert rows["co-design minus fixed"] == "+10.0 points"
     assert rows["training time per episode"] == "9.00 ms"
-    assert rows["training time per decision"].startswith("1.00 ms (192x faster)")
-    assert rows["whole study"] == "36.0 s (16010x faster)"
+
+
+def test_a_smaller_network_gets_no_like_for_like_rate_and_its_ratios_say_what_they_mix():
+    rows = _against_paper(paper_network=False)
+    assert rows["training time per decision, the paper's network"].startswith(
+        "not measured by this study (a smaller network); `swarmjax bench train --preset paper` measures it"
+    )
+    assert rows["training time per decision, this study's smaller network"] == (
+        "1.00 ms (192x less time: speed and a smaller network together)"
+    )
+    assert rows["whole study"] == (
+        "36.0 s (16010x less time, for 9,000 co-design decisions of a smaller network against the paper's 3,000,000)"
+    )
+
+
+def test_the_papers_network_gets_the_like_for_like_rate():
+    rows = _against_paper(paper_network=True)
+    assert rows["training time per decision, the paper's network"] == (
+        "1.00 ms (192x faster: the same network, like for like)"
+    )
+    assert "training time per decision, this study's smaller network" not in rows
+    assert "of the paper's network against the paper's 3,000,000)" in rows["whole study"]
 
 
 def test_overrides_reach_both_trainings_but_not_what_the_study_sets(tmp_path):
