@@ -100,7 +100,8 @@ def _sensitivity(talents):
                 "ci95": [rate - 0.05, rate + 0.05]}  # fmt: skip
 
     return {"range_m": 5000.0, "long_range_m": 15000.0, "range_15km_minus_5km": 0.02, "ci95": [0.0, 0.04],
-            "along_5km_curve": [point(t, 0.8) for t in talents[:2].tolist()],
+            "along_5km_curve": [point(t, 0.8) for t in talents[:2].tolist()], "along_5km_spread": 0.0,
+            "along_5km_spread_ci95": [0.0, 0.1],
             "at_long_range": [point(t, 0.82) for t in talents[:2].tolist()]}  # fmt: skip
 
 

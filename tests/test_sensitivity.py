@@ -1,5 +1,5 @@
 """The talent-sensitivity map and the fixed design's choice: paired episodes, the iso-range curve,
-the paired interval, and a choice that never reads the test bank."""
+the paired intervals from the kept outcomes, and a choice that never reads the test bank."""
 
 import math
 
@@ -9,7 +9,14 @@ import pytest
 from swarmjax.design.pareto import default_pareto
 from swarmjax.errors import SwarmjaxError
 from swarmjax.study.evaluate import paired_difference
-from swarmjax.study.sensitivity import SensitivityConfig, iso_range_points, map_sensitivity, select_fixed_design
+from swarmjax.study.intervals import StratifiedBootstrap, read_outcomes
+from swarmjax.study.sensitivity import (
+    SensitivityConfig,
+    iso_range_points,
+    map_sensitivity,
+    select_fixed_design,
+    write_sensitivity,
+)
 
 TINY = SensitivityConfig(episodes=6, curve_points=2, grid=1)
 
@@ -43,6 +50,7 @@ def test_the_iso_range_curve_holds_the_range_and_runs_from_slow_to_fast_search()
 
 
 def test_the_map_flies_every_point_on_the_training_scenarios_only(sensitivity):
+    sensitivity, _ = sensitivity
     assert len(sensitivity["along_5km_curve"]) == len(sensitivity["at_long_range"]) == TINY.curve_points
     assert len(sensitivity["surface"]) == TINY.grid**2
     for near, far in zip(sensitivity["along_5km_curve"], sensitivity["at_long_range"]):
@@ -51,6 +59,28 @@ def test_the_map_flies_every_point_on_the_training_scenarios_only(sensitivity):
         assert 0.0 <= near["success"] <= 1.0 and near["ci95"][0] <= near["success"] <= near["ci95"][1]
     gains = [f["success"] - n["success"] for n, f in zip(sensitivity["along_5km_curve"], sensitivity["at_long_range"])]
     assert sensitivity["range_15km_minus_5km"] == pytest.approx(np.mean(gains))
+    rates = [n["success"] for n in sensitivity["along_5km_curve"]]
+    assert sensitivity["along_5km_spread"] == pytest.approx(max(rates) - min(rates))
+    low, high = sensitivity["along_5km_spread_ci95"]
+    assert 0.0 <= low <= high <= 1.0
+
+
+def test_the_kept_outcomes_give_back_every_interval(sensitivity, tmp_path):
+    """The per-episode outcomes written beside ``sensitivity.json`` hold the summary: its rates and,
+    through the same bootstrap over the training scenarios, its intervals."""
+    summary, outcomes = sensitivity
+    written = write_sensitivity(tmp_path, summary, outcomes)
+    kept = read_outcomes(written["outcomes"])
+    assert set(kept) == {"along_5km_curve", "at_long_range", "surface"}
+    near, far = kept["along_5km_curve"], kept["at_long_range"]
+    assert near["success"].shape == (TINY.curve_points, TINY.episodes) and near["scenario"].shape == (TINY.episodes,)
+    np.testing.assert_array_equal(near["scenario"], far["scenario"])
+    bootstrap = StratifiedBootstrap(near["scenario"], near["seed"])
+    assert summary["ci95"] == bootstrap.difference_interval(far["success"], near["success"])
+    assert summary["along_5km_spread_ci95"] == bootstrap.spread_interval(near["success"])
+    for point, success in zip(summary["along_5km_curve"], near["success"]):
+        assert point["success"] == success.mean() and point["ci95"] == bootstrap.interval(success)
+    np.testing.assert_allclose(kept["surface"]["talents"][:, 2], [p["talents"]["range_m"] for p in summary["surface"]])
 
 
 def test_the_same_talents_meet_the_same_episodes():

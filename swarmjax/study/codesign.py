@@ -131,9 +131,14 @@ def _stage_sensitivity(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     sens_cfg = SensitivityConfig(
         episodes=cfg.sensitivity_episodes, curve_points=cfg.sensitivity_points, range_m=cfg.fixed_range_m, seed=cfg.seed
     )
-    sensitivity = map_sensitivity(cfg.map_path, sens_cfg, results["pareto"]["model"])
-    written = write_sensitivity(folder, sensitivity)
-    return {**sensitivity, "selection": select_fixed_design(sensitivity), "figure": written["figure"]}
+    sensitivity, outcomes = map_sensitivity(cfg.map_path, sens_cfg, results["pareto"]["model"])
+    written = write_sensitivity(folder, sensitivity, outcomes)
+    return {
+        **sensitivity,
+        "selection": select_fixed_design(sensitivity),
+        "figure": written["figure"],
+        "outcomes": written["outcomes"],
+    }
 
 
 def _train(cfg: StudyConfig, mode: str, folder: Path, results: dict) -> dict:

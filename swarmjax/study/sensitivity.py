@@ -11,6 +11,10 @@ adversary draws: one key for all), so differences between points are paired. Thr
   ``range_15km_minus_5km`` (paired over episodes, pooled along the curve);
 * ``surface``: a grid of the decoder's square, decoded onto the Pareto surface.
 
+Every 95 % interval is the stratified bootstrap over the training scenarios and their episodes
+(:mod:`swarmjax.study.intervals`), one set of resamples for all points, so differences between
+points stay paired; the spread along the curve (best minus worst point) is resampled as a whole.
+
 If range gains nothing here with a commander that uses it, co-design has no range to learn; if the
 5 km points all score alike, the choice of baseline cannot decide the comparison.
 """
@@ -30,7 +34,8 @@ from swarmjax.env.env import SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, TALENT_RANGE
 from swarmjax.errors import SwarmjaxError
 from swarmjax.scenario.generator import BankGenerator
-from swarmjax.study.evaluate import Entrant, interval95, play
+from swarmjax.study.evaluate import Entrant, play
+from swarmjax.study.intervals import StratifiedBootstrap
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,29 +108,30 @@ def greedy_outcomes(
     return {"success": np.asarray(out["success"], bool), "reward": np.asarray(out["reward"], np.float64)}
 
 
-def _point(talents: np.ndarray, success: np.ndarray, reward: np.ndarray) -> dict[str, Any]:
-    rate = success.astype(np.float64)
+def _point(talents: np.ndarray, success: np.ndarray, reward: np.ndarray, bootstrap: StratifiedBootstrap) -> dict:
     return {
         "talents": dict(zip(TALENT_NAMES, map(float, talents))),
-        "success": float(rate.mean()),
-        "ci95": _bernoulli_interval(rate),
+        "success": float(success.mean()),
+        "ci95": bootstrap.interval(success),
         "reward": float(reward.mean()),
     }
 
 
-def _bernoulli_interval(rate: np.ndarray) -> list[float]:
-    """95 % Wilson interval of a success rate over independent episodes."""
-    n, p, z = rate.size, float(rate.mean()), 1.959964
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return [float(centre - half), float(centre + half)]
+def talent_sensitivity(
+    env: SwarmEnv, bank: BankGenerator, model, cfg: SensitivityConfig
+) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
+    """The sensitivity map (module doc): ``(summary, outcomes)``.
 
+    ``summary`` (JSON): ``range_15km_minus_5km`` with its ``ci95`` (paired over episodes, pooled
+    along the curve), ``along_5km_curve`` and ``at_long_range`` (per point: talents, success with its
+    ``ci95``, reward), ``surface``, and ``along_5km_spread``, the largest minus the smallest success
+    along the curve, with ``along_5km_spread_ci95``.
 
-def talent_sensitivity(env: SwarmEnv, bank: BankGenerator, model, cfg: SensitivityConfig) -> dict[str, Any]:
-    """The sensitivity map (module doc) as a JSON-able dict: ``range_15km_minus_5km`` with its
-    ``ci95`` (paired over episodes, pooled along the curve), ``along_5km_curve`` and
-    ``at_long_range`` (per point: talents, success, Wilson ``ci95``), ``surface``, and the spread
-    of success along the curve."""
+    ``outcomes``, per set of points (``along_5km_curve``, ``at_long_range``, ``surface``, ``P``
+    points each): ``talents f32[P, 3]``, ``success bool[P, E]``, ``reward f64[P, E]``, and the
+    ``scenario`` and ``seed`` of each episode ``i64[E]`` (one key for all: seed 0); the surface's
+    decoder inputs ``y f32[P, 2]`` too. The summary's intervals come from these alone.
+    """
     from swarmjax.design.pareto import decode
 
     curve, _ = iso_range_points(model, cfg.range_m, cfg.curve_points)
@@ -134,27 +140,37 @@ def talent_sensitivity(env: SwarmEnv, bank: BankGenerator, model, cfg: Sensitivi
     axis = np.linspace(0.0, 1.0, cfg.grid, dtype=np.float32)
     square = np.stack(np.meshgrid(axis, axis, indexing="ij"), axis=-1).reshape(-1, 2)
     surface = np.asarray(jax.jit(decode)(model, square))
-    points = np.concatenate([curve, far, surface])
-    out = greedy_outcomes(env, bank, points, jax.random.key(cfg.seed), cfg.episodes)
-    success, reward = out["success"], out["reward"]
-    n = len(curve)
-    gain = (success[n : 2 * n].astype(np.float64) - success[:n].astype(np.float64)).reshape(-1)
-    along = [_point(*row) for row in zip(curve, success[:n], reward[:n])]
-    rates = [p["success"] for p in along]
-    return {
+    sets = {"along_5km_curve": curve, "at_long_range": far, "surface": surface}
+    out = greedy_outcomes(env, bank, np.concatenate(list(sets.values())), jax.random.key(cfg.seed), cfg.episodes)
+    cuts = np.cumsum([len(talents) for talents in sets.values()])[:-1]
+    success, reward = np.split(out["success"], cuts), np.split(out["reward"], cuts)
+    scenario = np.arange(cfg.episodes) % bank.num_scenarios
+    outcomes = {
+        name: {"talents": talents, "success": success[i], "reward": reward[i], "scenario": scenario,
+               "seed": np.zeros_like(scenario)}
+        for i, (name, talents) in enumerate(sets.items())
+    }  # fmt: skip
+    outcomes["surface"]["y"] = square
+    bootstrap = StratifiedBootstrap(scenario)
+    points = {
+        name: [_point(*row, bootstrap) for row in zip(o["talents"], o["success"], o["reward"])]
+        for name, o in outcomes.items()
+    }
+    near, distant = outcomes["along_5km_curve"]["success"], outcomes["at_long_range"]["success"]
+    rates = near.mean(axis=1)
+    summary = {
         "range_m": cfg.range_m,
         "long_range_m": cfg.long_range_m,
         "episodes": cfg.episodes,
-        "range_15km_minus_5km": float(gain.mean()),
-        "ci95": interval95(list(gain)),
-        "along_5km_curve": along,
-        "along_5km_spread": float(max(rates) - min(rates)),
-        "at_long_range": [_point(*row) for row in zip(far, success[n : 2 * n], reward[n : 2 * n])],
-        "surface": [
-            {**_point(*row), "y": list(map(float, y))}
-            for row, y in zip(zip(surface, success[2 * n :], reward[2 * n :]), square)
-        ],
+        "range_15km_minus_5km": float(distant.mean() - near.mean()),
+        "ci95": bootstrap.difference_interval(distant, near),
+        "along_5km_curve": points["along_5km_curve"],
+        "along_5km_spread": float(rates.max() - rates.min()),
+        "along_5km_spread_ci95": bootstrap.spread_interval(near),
+        "at_long_range": points["at_long_range"],
+        "surface": [{**point, "y": list(map(float, y))} for point, y in zip(points["surface"], square)],
     }
+    return summary, outcomes
 
 
 def select_fixed_design(sensitivity: dict[str, Any]) -> dict[str, Any]:
@@ -178,7 +194,7 @@ def select_fixed_design(sensitivity: dict[str, Any]) -> dict[str, Any]:
 
 def plot_sensitivity(sensitivity: dict[str, Any], ax=None):
     """Greedy success along the fixed range's curve and at the long range (search and cruise held),
-    with 95 % intervals; returns the Figure."""
+    with 95 % intervals over the training scenarios and their episodes; returns the Figure."""
     from swarmjax.figures import panels
 
     fig, ax = panels(ax, figsize=(6.4, 4.0))
@@ -194,15 +210,20 @@ def plot_sensitivity(sensitivity: dict[str, Any], ax=None):
     ax.set_xlabel("search-speed talent along the curve (cruise falls as search rises)")
     ax.set_ylabel("greedy success, training scenarios")
     gain, (lo, hi) = sensitivity["range_15km_minus_5km"], sensitivity["ci95"]
-    ax.set_title(f"range {km[1]:g} km minus {km[0]:g} km: {gain:+.3f} [{lo:+.3f}, {hi:+.3f}]", fontsize=10)
+    spread, (s_lo, s_hi) = sensitivity["along_5km_spread"], sensitivity["along_5km_spread_ci95"]
+    ax.set_title(
+        f"range {km[1]:g} km minus {km[0]:g} km: {gain:+.3f} [{lo:+.3f}, {hi:+.3f}]\n"
+        f"spread along the {km[0]:g} km curve: {spread:.3f} [{s_lo:.3f}, {s_hi:.3f}]",
+        fontsize=10,
+    )
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return fig
 
 
-def map_sensitivity(map_spec, cfg: SensitivityConfig, model_path=None) -> dict[str, Any]:
-    """:func:`talent_sensitivity` on a map's training scenarios (``map_spec`` as ``--map`` names
-    it) with a saved Pareto model (default: the shipped one)."""
+def map_sensitivity(map_spec, cfg: SensitivityConfig, model_path=None) -> tuple[dict[str, Any], dict]:
+    """:func:`talent_sensitivity` (``(summary, outcomes)``) on a map's training scenarios
+    (``map_spec`` as ``--map`` names it) with a saved Pareto model (default: the shipped one)."""
     from swarmjax.design.pareto import DEFAULT_PATH, load_pareto
     from swarmjax.config import EnvConfig
     from swarmjax.maps import open_map
@@ -215,15 +236,22 @@ def map_sensitivity(map_spec, cfg: SensitivityConfig, model_path=None) -> dict[s
     return talent_sensitivity(SwarmEnv(city, config, bank), bank, model, cfg)
 
 
-def write_sensitivity(folder, sensitivity: dict[str, Any]) -> dict[str, str]:
-    """``sensitivity.json`` and ``fig_sensitivity.png`` in ``folder``; returns their paths."""
+def write_sensitivity(folder, sensitivity: dict[str, Any], outcomes: dict[str, dict]) -> dict[str, str]:
+    """``sensitivity.json``, its per-episode ``outcomes.npz`` and ``fig_sensitivity.png`` in
+    ``folder``, each written whole; returns their paths."""
     from pathlib import Path
 
     from swarmjax.figures import save_png
     from swarmjax.io import write_json
+    from swarmjax.study.intervals import write_outcomes
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    write_outcomes(folder / "outcomes.npz", outcomes)
     write_json(folder / "sensitivity.json", sensitivity)
     save_png(plot_sensitivity(sensitivity), folder / "fig_sensitivity.png", dpi=120)
-    return {"json": str(folder / "sensitivity.json"), "figure": str(folder / "fig_sensitivity.png")}
+    return {
+        "json": str(folder / "sensitivity.json"),
+        "outcomes": str(folder / "outcomes.npz"),
+        "figure": str(folder / "fig_sensitivity.png"),
+    }
