@@ -67,7 +67,7 @@ def main() -> None:
         "",
         report["effect"],
         "",
-        "| method | test success [95 % CI] | training decisions | training time |",
+        "| method | test success [95 % CI over seeds, scenarios, episodes] | training decisions | training time |",
         "|---|---|---|---|",
         f"| nested ({cfg.population} x {cfg.generations}) | {_pct(report['nested'])} | "
         f"{report['compute']['env_steps_search']:,} | {report['timings_s']['search'] / 60:.1f} min |",

@@ -1,4 +1,5 @@
-"""``evaluate``: the SPEC section 7 keys, intervals over seeds, per-episode talents, bad arguments."""
+"""``evaluate``: the SPEC section 7 keys, intervals over seeds, scenarios and episodes (and over seeds
+alone), per-episode talents and outcomes, bad arguments."""
 
 import json
 
@@ -39,9 +40,10 @@ def test_evaluate_reports_metrics_with_intervals(setup):
     assert 0.0 <= result["success_rate"] <= 1.0 and 0.0 <= result["survival_rate"] <= 1.0
     assert -1.0 <= result["reward_mean"] <= 2.0
     for metric in METRICS:
-        low, high = result["ci95"][metric]
-        if result[metric] is not None and low is not None:
-            assert low <= result[metric] + 1e-9 and result[metric] <= high + 1e-9
+        for interval in ("ci95", "ci95_seeds"):
+            low, high = result[interval][metric]
+            if result[metric] is not None and low is not None:
+                assert low <= result[metric] + 1e-9 and result[metric] <= high + 1e-9
     assert result["decisions_mean"] > 1
     per_scenario = result["per_scenario_success"]
     # 24 episodes per seed over 4 scenarios: each scenario met 6 times per seed, so its rates average to the pool's.
@@ -49,17 +51,37 @@ def test_evaluate_reports_metrics_with_intervals(setup):
     np.testing.assert_allclose(np.mean(per_scenario), result["success_rate"])
 
 
-def test_per_scenario_success_pools_each_scenarios_episodes_over_seeds():
-    def episodes(success):
-        n = len(success)
-        return {"success": np.asarray(success, bool), "reward": np.zeros(n), "survival": np.ones(n),
-                "time_s": np.ones(n), "decisions": np.ones(n)}
+def episode_arrays(success, reward=None):
+    n = len(success)
+    return {"success": np.asarray(success, bool), "reward": np.zeros(n) if reward is None else np.asarray(reward),
+            "survival": np.ones(n), "time_s": np.arange(n, dtype=float), "decisions": np.ones(n)}
 
+
+def test_per_scenario_success_pools_each_scenarios_episodes_over_seeds():
     # Scenario of episode i is i mod 3; the second seed's 4th episode wraps round to scenario 0.
-    result = combine([episodes([1, 0, 0]), episodes([0, 0, 1, 1])], num_scenarios=3)
+    result = combine([episode_arrays([1, 0, 0]), episode_arrays([0, 0, 1, 1])], num_scenarios=3)
     assert result["per_scenario_success"] == [2 / 3, 0.0, 0.5]
-    assert combine([episodes([1])], num_scenarios=2)["per_scenario_success"] == [1.0, None]
-    assert "per_scenario_success" not in combine([episodes([1])])
+    assert combine([episode_arrays([1])], num_scenarios=2)["per_scenario_success"] == [1.0, None]
+    assert "per_scenario_success" not in combine([episode_arrays([1])])
+
+
+def test_seeds_that_rescue_the_same_episodes_still_get_the_tests_interval():
+    """Three seeds that win the same 7 of 8 scenarios, every time: the seeds' t-interval has no
+    width, the bootstrap over the scenarios and episodes has; one seed gets no t-interval at all."""
+    won = np.arange(24) % 8 != 5
+    seeds = [episode_arrays(won, reward=np.linspace(0.0, 1.0, 24)) for _ in range(3)]
+    result = combine(seeds, num_scenarios=8)
+    assert result["ci95_seeds"]["success_rate"] == [result["success_rate"]] * 2
+    low, high = result["ci95"]["success_rate"]
+    assert low < result["success_rate"] < high
+    widths = {metric: high - low for metric, (low, high) in result["ci95"].items()}
+    assert widths["reward_mean"] > 0 and widths["completion_time_s"] > 0
+    assert widths["survival_rate"] == 0.0  # every robot of every episode came back
+    alone = combine(seeds[:1], num_scenarios=8)
+    assert alone["ci95_seeds"]["success_rate"] == [None, None] and None not in alone["ci95"]["success_rate"]
+    # Completion time is a mean over the successes only.
+    assert alone["completion_time_s"] == pytest.approx(np.arange(24)[won].mean())
+    assert combine([episode_arrays([False, False])])["ci95"]["completion_time_s"] == [None, None]
 
 
 def test_interval_is_the_student_t_interval_and_absent_below_two_seeds():
@@ -87,9 +109,17 @@ def test_policies_tested_together_meet_what_each_meets_alone(setup):
     }
     # Recording an episode for a replay changes nothing else.
     together = evaluate_entrants(
-        env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1), replay={"greedy": (1, 2)}
+        env, entrants, scenarios=bank, episodes=6, key=jax.random.key(1), replay={"greedy": (1, 2)}, keep_outcomes=True
     )
     assert len(traces) == 1
+    # The kept outcomes are the episodes the result pools, seed by seed, with their scenario and seed.
+    kept = together["random"].pop("outcomes")
+    np.testing.assert_array_equal(kept["scenario"], np.tile(np.arange(6) % bank.num_scenarios, 3))
+    np.testing.assert_array_equal(kept["seed"], np.repeat(np.arange(3), 6))
+    assert kept["success"].mean() == together["random"]["success_rate"]
+    assert [kept["success"][kept["seed"] == k].mean() for k in range(3)] == [
+        s["success_rate"] for s in together["random"]["per_seed"]
+    ]
     assert together["greedy_again"]["per_seed"] == together["greedy"]["per_seed"]  # same keys, same episodes
     alone = evaluate(env, greedy_policy, scenarios=bank, episodes=6, seeds=2, key=jax.random.key(1))
     assert together["random"]["seeds"] == 3 and together["greedy"]["episodes"] == 12

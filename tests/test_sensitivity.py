@@ -108,14 +108,14 @@ def test_the_fixed_design_is_the_best_scored_candidate_and_reward_breaks_ties():
     assert chosen["talents"] == {"search_speed": 0.9}
 
 
-def test_the_paired_interval_is_the_t_interval_of_the_differences():
+def test_the_paired_seed_interval_is_the_t_interval_of_the_differences():
     a, b = [0.80, 0.75, 0.90, 0.70, 0.85], [0.70, 0.72, 0.80, 0.69, 0.74]
     d = np.subtract(a, b)
     half = 2.776 * d.std(ddof=1) / math.sqrt(5)  # Student t, 4 degrees of freedom, 97.5 %
     out = paired_difference(a, b)
     assert out["difference"] == pytest.approx(d.mean()) and out["seeds"] == 5
-    np.testing.assert_allclose(out["ci95"], [d.mean() - half, d.mean() + half], rtol=1e-3)
-    assert paired_difference([0.5], [0.4])["ci95"] == [None, None]
+    np.testing.assert_allclose(out["ci95_seeds"], [d.mean() - half, d.mean() + half], rtol=1e-3)
+    assert paired_difference([0.5], [0.4])["ci95_seeds"] == [None, None]
     with pytest.raises(SwarmjaxError):
         paired_difference([0.5, 0.6], [0.4])
 

@@ -11,6 +11,7 @@ from swarmjax import io
 from swarmjax.errors import SwarmjaxError
 from swarmjax.train.checkpoint import TMP_SUFFIX, CheckpointStore
 from swarmjax.study.codesign import StudyConfig, run_codesign
+from swarmjax.study.intervals import StratifiedBootstrap, read_outcomes
 from swarmjax.study.report import DECIDING_GAP, interval_errors, interval_percent, paper_comparison, scenario_split
 
 TIMING_KEYS = {"pareto", "sensitivity", "train_codesign", "train_fixed", "finalize", "evaluate", "total"}
@@ -42,7 +43,7 @@ def test_report_has_the_spec_keys_and_figures(study):
 def test_the_report_names_the_sensitivity_the_fixed_designs_choice_and_the_paired_comparison(study):
     out, cfg, report = study
     sens = report["sensitivity"]
-    assert {"range_15km_minus_5km", "ci95", "along_5km_curve"} <= set(sens)
+    assert {"range_15km_minus_5km", "ci95", "along_5km_curve", "along_5km_spread_ci95"} <= set(sens)
     assert len(sens["along_5km_curve"]) == cfg.sensitivity_points and sens["episodes"] == cfg.sensitivity_episodes
     selection = report["fixed"]["selection"]
     assert len(selection["candidates"]) == len(selection["scores"]) == cfg.sensitivity_points
@@ -120,12 +121,33 @@ def test_a_study_killed_at_random_points_and_rerun_writes_the_same_report(study,
     assert not list(out.rglob(f"*{TMP_SUFFIX}*"))
 
 
-def test_one_training_seed_gets_no_interval_and_no_claim_of_one(study):
+def test_one_training_seed_gets_the_tests_interval_and_none_over_seeds(study):
     _, _, report = study
-    assert report["codesign"]["ci95"]["success_rate"] == [None, None]
-    assert "from one training seed (no interval over seeds)" in report["effect"]
-    assert report["comparison"]["seeds"] == 1 and report["comparison"]["ci95"] == [None, None]
+    assert report["codesign"]["ci95_seeds"]["success_rate"] == [None, None]
+    low, high = report["codesign"]["ci95"]["success_rate"]
+    assert 0.0 <= low <= report["codesign"]["success_rate"] <= high <= 1.0
+    assert report["comparison"]["seeds"] == 1 and report["comparison"]["ci95_seeds"] == [None, None]
+    assert None not in report["comparison"]["ci95"]
+    assert "one training seed: the interval holds the test's noise, not training's" in report["effect"]
     assert "do not overlap" not in report["effect"]
+
+
+def test_the_kept_outcomes_give_back_the_intervals(study):
+    """Both stages that test keep their per-episode outcomes; the report's intervals come from them."""
+    out, cfg, report = study
+    tested = read_outcomes(out / "evaluate" / "outcomes.npz")
+    assert set(tested) == {"codesign", "fixed", "random", "greedy"}
+    codesign, fixed = tested["codesign"], tested["fixed"]
+    assert codesign["success"].shape == (cfg.seeds * cfg.episodes,)
+    np.testing.assert_array_equal(codesign["scenario"], fixed["scenario"])
+    bootstrap = StratifiedBootstrap(codesign["scenario"], codesign["seed"])
+    assert report["comparison"]["ci95"] == bootstrap.difference_interval(codesign["success"], fixed["success"])
+    assert report["codesign"]["ci95"]["success_rate"] == bootstrap.interval(codesign["success"])
+    assert report["codesign"]["success_rate"] == codesign["success"].mean()
+    curve = read_outcomes(out / "sensitivity" / "outcomes.npz")["along_5km_curve"]
+    assert curve["success"].shape == (cfg.sensitivity_points, cfg.sensitivity_episodes)
+    spread = StratifiedBootstrap(curve["scenario"], curve["seed"]).spread_interval(curve["success"])
+    assert report["sensitivity"]["along_5km_spread_ci95"] == spread
 
 
 def test_the_report_sets_the_study_beside_the_papers_numbers(study):
@@ -201,9 +223,9 @@ def test_overrides_reach_both_trainings_but_not_what_the_study_sets(tmp_path):
         assert not (tmp_path / field).exists()
 
 
-def test_interval_helpers_clip_rates_and_give_one_seed_no_bar():
-    three_seeds = {"success_rate": 0.9, "ci95": {"success_rate": [0.85, 1.04]}}
-    one_seed = {"success_rate": 0.5, "ci95": {"success_rate": [None, None]}}
-    assert interval_percent(three_seeds) == "[85.0, 100.0] %"
-    assert interval_percent(one_seed) == "[n/a, n/a] %"
-    np.testing.assert_allclose(interval_errors([three_seeds, one_seed]), [[0.05, 0.0], [0.14, 0.0]])
+def test_interval_helpers_clip_rates_and_give_a_missing_interval_no_bar():
+    wide = {"success_rate": 0.9, "ci95": {"success_rate": [0.85, 1.04]}}
+    missing = {"success_rate": 0.5, "ci95": {"success_rate": [None, None]}}
+    assert interval_percent(wide) == "[85.0, 100.0] %"
+    assert interval_percent(missing) == "[n/a, n/a] %"
+    np.testing.assert_allclose(interval_errors([wide, missing]), [[0.05, 0.0], [0.14, 0.0]])

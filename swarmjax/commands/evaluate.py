@@ -2,9 +2,10 @@
 
 Prints a short table, or with ``--json`` one JSON object with the SPEC section 7 keys. A RUN is
 tested as in the paper's testing phase: deterministic actions and talents, every training seed,
-intervals over the seeds. ``--talents S,C,R`` flies a baseline commander with that design instead
-of the environment's default: a policy-free check of how much the body matters on a bank (if the
-greedy commander's success does not move with the talents, no co-design can gain there).
+95 % intervals from a bootstrap over the seeds, the bank's scenarios and their episodes.
+``--talents S,C,R`` flies a baseline commander with that design instead of the environment's
+default: a policy-free check of how much the body matters on a bank (if the greedy commander's
+success does not move with the talents, no co-design can gain there).
 ``--replay`` draws one episode of the first bank scenario to a PNG, or animates it decision by
 decision as a GIF (or an MP4 where ffmpeg is installed).
 
@@ -34,7 +35,9 @@ def register(sub) -> None:
         "--talents", metavar="S,C,R", help="with --policy: the design it flies (search speed, cruise m/s, range m)"
     )
     p.add_argument("--episodes", type=int, default=250, help="episodes per seed (default 250)")
-    p.add_argument("--seeds", type=int, default=5, help="independent seeds for the 95%% intervals (default 5)")
+    p.add_argument(
+        "--seeds", type=int, default=5, help="independent seeds, resampled by the 95%% intervals (default 5)"
+    )
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
     p.add_argument(
         "--replay", metavar="OUT.png|OUT.gif|OUT.mp4",
@@ -124,10 +127,11 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(dumps(result, indent=2) + "\n")
     else:
-        ci = result["ci95"]
         fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
-        sys.stdout.write(f"{name} policy, {result['episodes']} episodes on the {args.scenarios} bank\n")
+        sys.stdout.write(f"{name} policy, {result['episodes']} episodes on the {args.scenarios} bank "
+                         "(95% CI: bootstrap over seeds, scenarios and episodes; seeds: t over the seeds' means)\n")
         for name in ("success_rate", "reward_mean", "survival_rate", "completion_time_s"):
-            lo, hi = ci[name]
-            sys.stdout.write(f"  {name:18s} {fmt(result[name]):>9s}  95% CI [{fmt(lo)}, {fmt(hi)}]\n")
+            (lo, hi), (seeds_lo, seeds_hi) = result["ci95"][name], result["ci95_seeds"][name]
+            sys.stdout.write(f"  {name:18s} {fmt(result[name]):>9s}  95% CI [{fmt(lo)}, {fmt(hi)}]  "
+                             f"seeds [{fmt(seeds_lo)}, {fmt(seeds_hi)}]\n")
     return 0

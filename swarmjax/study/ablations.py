@@ -2,7 +2,7 @@
 
 Each variant changes one thing of the full co-design model and is trained with the same preset,
 budget and seeds, then tested on the map's 40-scenario test bank (deterministic actions and
-talents, intervals over training seeds):
+talents, 95 % intervals over training seeds, test scenarios and episodes):
 
 * ``codesign``: the full model (talent head, GCAPCN encoders, three path classes, derived
   building features);
@@ -229,7 +229,7 @@ def _stage_report(cfg: AblationConfig) -> Callable[[Path, dict], dict]:
               if cfg.overrides else []),
             *[f"Variant {name} sets {', '.join(f'{k}={v}' for k, v in changes)}." for name, changes in cfg.custom],
             *([""] if cfg.custom else []),
-            "| variant | success rate [95 % CI] | reward | survival |",
+            "| variant | success rate [95 % CI over seeds, scenarios, episodes] | reward | survival |",
             "|---|---|---|---|",
         ]
         for name, r in rows.items():

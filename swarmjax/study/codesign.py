@@ -12,7 +12,8 @@ Stages, each in its own folder under ``DIR`` (see :mod:`swarmjax.study.stages`):
    budget, the same seeds (so the two are paired seed by seed) and the same compiled program;
 5. ``finalize``: MDPSO morphologies for the learned and the fixed talents (step d);
 6. ``evaluate``: both policies, every training seed, on the 40-scenario test bank, plus the random
-   and greedy baselines;
+   and greedy baselines; their per-episode outcomes are kept (``evaluate/outcomes.npz``) for the
+   paired intervals;
 7. ``report``: ``report.json``, ``report.md`` and the figures.
 """
 
@@ -49,7 +50,8 @@ class StudyConfig:
     Attributes:
         preset: training preset (``quick`` or ``paper``), used for both policies.
         map_path: compiled map, ``None`` for the embedded default map, downtown Buffalo.
-        seeds: independent training seeds per policy (vmapped); intervals are over these.
+        seeds: independent training seeds per policy (vmapped); the intervals resample these, the
+            test scenarios and their episodes.
         episodes: test episodes per seed and policy (the paper: 250).
         pareto_runs, pareto_pop, pareto_gens: NSGA-II protocol (the paper: 6 x 120 x 40).
         mdpso_pop, mdpso_iters: MDPSO budget (the paper: 150 x 80).
@@ -195,6 +197,7 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     from swarmjax.maps import open_map
     from swarmjax.scenario.banks import outside_ranges, scenario_bank
     from swarmjax.study.evaluate import Entrant, evaluate_entrants
+    from swarmjax.study.intervals import write_outcomes
     from swarmjax.study.trained import run_entrant, run_result
 
     city, _ = open_map(cfg.map_path)
@@ -212,8 +215,10 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     replay = {name: (chosen["seed"], hardest) for name, (_, chosen) in runs.items()}
     # All four in one program: the simulator compiles once for the whole stage, replays included.
     out = evaluate_entrants(
-        env, entrants, scenarios=bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7), replay=replay
+        env, entrants, scenarios=bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7), replay=replay,
+        keep_outcomes=True,
     )
+    write_outcomes(folder / "outcomes.npz", {name: out[name].pop("outcomes") for name in entrants})
     written = {"scenario": hardest, "description": bank.descriptions[hardest]}
     for name, (entrant, chosen) in runs.items():
         trajectory = out[name].pop("replay")
@@ -226,6 +231,7 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     for name in entrants:
         write_json(folder / f"{name}.json", out[name])
     out["replays"] = written
+    out["outcomes"] = str(folder / "outcomes.npz")
     # Both trainings draw from the HARD ranges; these test scenarios lie outside them.
     out["outside_training_ranges"] = [i for i, found in enumerate(outside_ranges(bank, env_config)) if found]
     return out

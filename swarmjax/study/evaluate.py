@@ -1,5 +1,6 @@
 """Policy evaluation on a scenario bank: the metrics of the paper's Table/Fig. (success, reward,
-survival, completion time) with 95 % confidence intervals over seeds.
+survival, completion time) with 95 % intervals: a stratified bootstrap over seeds, test scenarios and
+episodes (:mod:`swarmjax.study.intervals`), and beside it the Student-t interval over the seeds' means.
 
 A policy is any pure function ``policy(key, observation) -> action`` on one observation; it is
 ``vmap``ped over the episodes, so a trained network (``lambda k, o: net.apply(params, k, o)``)
@@ -24,9 +25,17 @@ from swarmjax.env.types import EnvParams, Observation
 from swarmjax.errors import SwarmjaxError
 from swarmjax.scenario.banks import ScenarioBank
 from swarmjax.scenario.generator import BankGenerator
+from swarmjax.study.intervals import StratifiedBootstrap, episode_layout
 
 Policy = Callable[[jax.Array, Observation], jnp.ndarray]
-METRICS = ("success_rate", "reward_mean", "survival_rate", "completion_time_s")
+#: Each metric as the mean of a per-episode field over the episodes where another field holds (``None``: all).
+METRIC_FIELDS = {
+    "success_rate": ("success", None),
+    "reward_mean": ("reward", None),
+    "survival_rate": ("survival", None),
+    "completion_time_s": ("time_s", "success"),
+}
+METRICS = tuple(METRIC_FIELDS)
 
 # Two-sided 97.5 % Student-t quantiles by degrees of freedom (normal beyond the table).
 _T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228}
@@ -192,6 +201,7 @@ def evaluate_entrants(
     episodes: int,
     key: jax.Array,
     replay: Mapping[str, tuple[int, int]] | None = None,
+    keep_outcomes: bool = False,
 ) -> dict[str, dict]:
     """:func:`evaluate` of several policies in one compiled program: ``{name: result}``.
 
@@ -202,6 +212,9 @@ def evaluate_entrants(
     then hold their :class:`~swarmjax.env.render.Trajectory` under ``"replay"`` (for
     :func:`~swarmjax.env.render.plot_replay` and :func:`~swarmjax.env.render.animate`; not JSON).
     Recording costs no extra compilation.
+
+    ``keep_outcomes`` keeps each result's per-episode outcomes under ``"outcomes"``
+    (:func:`pooled_outcomes`; not JSON, for :func:`~swarmjax.study.intervals.write_outcomes`).
     """
     seeds = {name: e.seeds for name, e in entrants.items()}
     if episodes < 1 or min(seeds.values(), default=0) < 1:
@@ -225,14 +238,18 @@ def evaluate_entrants(
 
     outs, (orders, finals) = run([e.policy_params for e in group], keys)
     outs, orders = jax.tree.map(np.asarray, outs), np.asarray(orders)
-    results = {
-        name: combine([{metric: v[s] for metric, v in out.items()} for s in range(entrant.seeds)], bank.num_scenarios)
+    per_seed = {
+        name: [{metric: v[s] for metric, v in out.items()} for s in range(entrant.seeds)]
         for (name, entrant), out in zip(entrants.items(), outs)
     }
+    results = {name: combine(seed_outs, bank.num_scenarios) for name, seed_outs in per_seed.items()}
     for r, (name, (_seed, episode)) in enumerate(replay.items()):
         final = jax.tree.map(lambda x: x[r], finals)
         scenario = bank.get(episode % bank.num_scenarios)
         results[name]["replay"] = trajectory(env, scenario, orders[r], final)
+    if keep_outcomes:
+        for name, seed_outs in per_seed.items():
+            results[name]["outcomes"] = pooled_outcomes(seed_outs, bank.num_scenarios)
     return results
 
 
@@ -247,22 +264,24 @@ def interval95(values: list[float]) -> list[float | None]:
 
 
 def paired_difference(a: Sequence[float], b: Sequence[float]) -> dict[str, Any]:
-    """Mean of ``a[i] - b[i]`` over paired seeds with its 95 % Student-t interval (:func:`interval95`
-    of the differences): the comparison of two designs trained and tested from the same seeds."""
+    """Mean of ``a[i] - b[i]`` over paired seeds with its 95 % Student-t interval over the seeds,
+    ``ci95_seeds`` (:func:`interval95` of the differences): the comparison of two designs trained and
+    tested from the same seeds, as far as the seeds alone tell. The interval that also holds the
+    test's scenarios and episodes is :meth:`~swarmjax.study.intervals.StratifiedBootstrap.difference_interval`."""
     if len(a) != len(b) or not len(a):
         raise SwarmjaxError(f"a paired difference needs two equally long, non-empty lists, got {len(a)} and {len(b)}")
     diff = [float(x) - float(y) for x, y in zip(a, b)]
-    return {"difference": float(np.mean(diff)), "ci95": interval95(diff), "seeds": len(diff), "per_seed": diff}
+    return {"difference": float(np.mean(diff)), "ci95_seeds": interval95(diff), "seeds": len(diff), "per_seed": diff}
 
 
 def summarize(out: dict[str, np.ndarray]) -> dict[str, float | None]:
-    ok = out["success"].astype(bool)
-    return {
-        "success_rate": float(ok.mean()),
-        "reward_mean": float(out["reward"].mean()),
-        "survival_rate": float(out["survival"].mean()),
-        "completion_time_s": float(out["time_s"][ok].mean()) if ok.any() else None,
-    }
+    """The metrics (:data:`METRIC_FIELDS`) of per-episode arrays; ``None`` for a mean over no episode
+    (the completion time where no episode succeeded)."""
+    summary = {}
+    for metric, (field, among) in METRIC_FIELDS.items():
+        kept = np.ones(out[field].shape, bool) if among is None else out[among].astype(bool)
+        summary[metric] = float(out[field][kept].mean()) if kept.any() else None
+    return summary
 
 
 def evaluate(
@@ -283,7 +302,7 @@ def evaluate(
         policy: ``policy(key, observation) -> action`` for one observation.
         scenarios: the bank; episode ``i`` plays scenario ``i mod S``.
         episodes: episodes per seed.
-        seeds: independent repetitions (different keys); the intervals are over their means.
+        seeds: independent repetitions (different keys), resampled by the bootstrap intervals.
         key: PRNG key.
         params_fn: ``params_fn(key) -> EnvParams`` per episode (e.g. talents sampled by a
             co-design policy); default ``env.default_params()``.
@@ -292,9 +311,10 @@ def evaluate(
 
     Returns:
         ``episodes`` (total), ``success_rate``, ``reward_mean``, ``survival_rate``,
-        ``completion_time_s`` (mean over successful episodes, ``None`` if none), ``ci95``
-        (per metric ``[low, high]`` over seeds), ``seeds``, ``per_seed`` (the metrics of each
-        seed) and ``decisions_mean`` (decisions per episode).
+        ``completion_time_s`` (mean over successful episodes, ``None`` if none), ``ci95`` and
+        ``ci95_seeds`` (per metric ``[low, high]``, see :func:`combine`), ``seeds``, ``per_seed``
+        (the metrics of each seed), ``decisions_mean`` (decisions per episode) and
+        ``per_scenario_success``.
     """
     if episodes < 1 or seeds < 1:
         raise SwarmjaxError(f"evaluate needs at least one episode and one seed, got {episodes} and {seeds}")
@@ -305,24 +325,43 @@ def evaluate(
     ]
 
 
+def pooled_outcomes(outs: list[dict[str, np.ndarray]], num_scenarios: int | None = None) -> dict[str, np.ndarray]:
+    """Per-seed episode arrays (each a :func:`rollout` output) laid end to end, seed by seed, with the
+    ``scenario`` and ``seed`` of each episode, all ``[N]``: episode ``i`` of every seed played scenario
+    ``i mod num_scenarios`` (:func:`~swarmjax.study.intervals.episode_layout`)."""
+    pooled = {name: np.concatenate([o[name] for o in outs]) for name in outs[0]}
+    pooled["scenario"], pooled["seed"] = episode_layout([len(o["success"]) for o in outs], num_scenarios)
+    return pooled
+
+
 def combine(outs: list[dict[str, np.ndarray]], num_scenarios: int | None = None) -> dict:
     """The evaluation result of per-seed episode arrays (each a :func:`rollout` output): metrics
-    pooled over all episodes, ``ci95`` over the seeds' means, ``per_seed``, ``decisions_mean``,
-    and with ``num_scenarios`` the ``per_scenario_success`` rates (episode ``i`` of every seed
-    played scenario ``i mod num_scenarios``; ``None`` for a scenario no episode reached).
+    pooled over all episodes; per metric, ``ci95``, its 95 % interval from the stratified bootstrap
+    over seeds, scenarios and episodes (:class:`~swarmjax.study.intervals.StratifiedBootstrap`), and
+    ``ci95_seeds``, the Student-t interval over the seeds' means (:func:`interval95`, none with one
+    seed); ``per_seed``, ``decisions_mean``, and with ``num_scenarios`` the ``per_scenario_success``
+    rates (episode ``i`` of every seed played scenario ``i mod num_scenarios``; ``None`` for a
+    scenario no episode reached). Without ``num_scenarios`` the bootstrap takes each episode index
+    for a scenario of its own.
 
     A bank's scenarios differ far more than its episodes of one scenario do (most are won or lost
-    by a policy every time), so the per-scenario rates show which missions decide a comparison."""
+    by a policy every time), so the per-scenario rates show which missions decide a comparison, and
+    seeds that rescue the same episodes give ``ci95_seeds`` no width while ``ci95`` keeps the
+    scenarios' and episodes' spread."""
     per_seed = [summarize(out) for out in outs]
-    pooled = {name: np.concatenate([o[name] for o in outs]) for name in outs[0]}
-    result = {"episodes": int(sum(len(o["success"]) for o in outs)), **summarize(pooled)}
-    result["ci95"] = {m: interval95([s[m] for s in per_seed]) for m in METRICS}
+    pooled = pooled_outcomes(outs, num_scenarios)
+    result = {"episodes": int(pooled["seed"].size), **summarize(pooled)}
+    bootstrap = StratifiedBootstrap(pooled["scenario"], pooled["seed"])
+    result["ci95"] = {
+        metric: bootstrap.interval(pooled[field], None if among is None else pooled[among].astype(bool))
+        for metric, (field, among) in METRIC_FIELDS.items()
+    }
+    result["ci95_seeds"] = {m: interval95([s[m] for s in per_seed]) for m in METRICS}
     result["seeds"] = len(outs)
     result["per_seed"] = per_seed
     result["decisions_mean"] = float(pooled["decisions"].mean())
     if num_scenarios is not None:
-        scenario = np.concatenate([np.arange(len(o["success"])) % num_scenarios for o in outs])
-        wins = np.bincount(scenario, pooled["success"].astype(np.float64), num_scenarios)
-        played = np.bincount(scenario, minlength=num_scenarios)
+        wins = np.bincount(pooled["scenario"], pooled["success"].astype(np.float64), num_scenarios)
+        played = np.bincount(pooled["scenario"], minlength=num_scenarios)
         result["per_scenario_success"] = [float(w / n) if n else None for w, n in zip(wins, played)]
     return result

@@ -16,7 +16,7 @@ Stages, each in its own folder under ``DIR`` (see :mod:`swarmjax.study.stages`):
    reward), resumable per generation, with a history of every generation;
 2. ``final``: the best design of the last population trained again with fresh seeds (all lanes
    of the same program), written as an ordinary training run (``swarmjax evaluate DIR/final``);
-3. ``evaluate``: that policy, every seed, on the 40-scenario test bank (95 % CI over seeds);
+3. ``evaluate``: that policy, every seed, on the 40-scenario test bank (95 % CI over seeds, scenarios and episodes);
 4. ``throughput``: PPO updates of 1, 2, 4, ... designs in one ``vmap``, timed after compilation;
 5. ``compare`` (with ``compare=True``): two co-design studies (``run_codesign``), one with the
    nested search's compute and one with the co-design preset's own budget.

@@ -253,7 +253,7 @@ def plot_compare(nested: dict, comparison: dict, *, ax=None):
         ax.axhline(baselines[name]["success_rate"], color="0.3", ls=style, lw=1, label=f"{name} policy")
     ax.legend(fontsize=8, loc="lower right")
     ax.set_ylabel("test success rate")
-    ax.set_title("Test bank, 95 % intervals over training seeds")
+    ax.set_title("Test bank, 95 % intervals over training seeds, scenarios and episodes")
     return fig
 
 
@@ -274,7 +274,8 @@ def _markdown(r: dict, history: list[dict]) -> str:
         "",
         r["effect"],
         "",
-        "| policy | success rate | 95 % CI | reward | survival | completion time (s) | training decisions |",
+        "| policy | success rate | 95 % CI (seeds, scenarios, episodes) | reward | survival | completion time (s) "
+        "| training decisions |",
         "|---|---|---|---|---|---|---|",
         f"| nested best design | {result_cells(n)} | {r['compute']['env_steps_search']:,} (search) + "
         f"{r['compute']['env_steps_final']:,} (re-training) |",
@@ -290,7 +291,7 @@ def _markdown(r: dict, history: list[dict]) -> str:
     d, t = r["design"], r["talents"]
     lines += [
         "",
-        f"The nested intervals are over {n['seeds']} fresh training seeds of the best design (not the search's own "
+        f"The nested intervals resample {n['seeds']} fresh training seeds of the best design (not the search's own "
         "lane, whose score is inflated by being the maximum of many noisy ones): training-bank success of the "
         f"re-trained seeds {fmt(float(np.mean(r['final_train_bank']['success_rate'])))} vs "
         f"{fmt(d['fitness']['success_rate'])} when the search picked it.",

@@ -11,10 +11,12 @@ from typing import Any
 import numpy as np
 
 from swarmjax.env.types import TALENT_NAMES
+from swarmjax.errors import SwarmjaxError
 from swarmjax.figures import panels, save_png
 from swarmjax.io import write_json, write_text
 from swarmjax.study import paper
 from swarmjax.study.evaluate import paired_difference
+from swarmjax.study.intervals import StratifiedBootstrap, read_outcomes
 
 #: Test metrics drawn in the results figure (paper Fig. 9): key, label.
 TEST_PANELS = (
@@ -65,7 +67,8 @@ def plot_pareto_designs(model, front: np.ndarray, designs: dict[str, np.ndarray]
 
 
 def plot_test_results(evaluations: dict[str, dict], *, ax=None):
-    """Bars with 95 % intervals over seeds for each policy and metric (paper Fig. 9)."""
+    """Bars with 95 % intervals (bootstrap over seeds, test scenarios and episodes) for each policy
+    and metric (paper Fig. 9)."""
     fig, axes = panels(ax, 1, len(TEST_PANELS), figsize=(14, 3.6))
     names = [n for n in ("codesign", "fixed", "greedy", "random") if n in evaluations]
     for ax, (key, label) in zip(axes, TEST_PANELS):
@@ -75,9 +78,7 @@ def plot_test_results(evaluations: dict[str, dict], *, ax=None):
         ax.bar(names, heights, yerr=errors, capsize=4, color=[POLICY_COLORS[n] for n in names])
         ax.set_title(label, fontsize=9)
         ax.tick_params(axis="x", labelsize=8)
-    with_intervals = any(low is not None for e in evaluations.values() for low, _ in e["ci95"].values())
-    note = "95 % intervals over seeds" if with_intervals else "one seed: no intervals"
-    fig.suptitle(f"Test bank: 40 handcrafted scenarios ({note})")
+    fig.suptitle("Test bank: 40 handcrafted scenarios (95 % intervals over seeds, scenarios and episodes)")
     return fig
 
 
@@ -153,14 +154,15 @@ def duration_text(seconds: float) -> str:
 
 
 def interval_percent(result: dict) -> str:
-    """An evaluation's 95 % success interval as ``[69.1, 80.8] %``, clipped to [0, 100] (a
-    t-interval over few seeds can leave it; a rate cannot); ``n/a`` ends with one seed."""
+    """An evaluation's 95 % success interval (``ci95``) as ``[69.1, 80.8] %``, clipped to [0, 100]
+    (a rate cannot leave it); ``n/a`` for a missing end."""
     lo, hi = (None if v is None else 100 * min(1.0, max(0.0, v)) for v in result["ci95"]["success_rate"])
     return f"[{fmt(lo, 1)}, {fmt(hi, 1)}] %"
 
 
 def result_cells(result: dict) -> str:
-    """An evaluation as the table cells ``success % | 95 % CI | reward | survival | completion s``."""
+    """An evaluation as the table cells ``success % | 95 % CI | reward | survival | completion s``
+    (the interval over seeds, scenarios and episodes, ``ci95``)."""
     return (
         f"{fmt(100 * result['success_rate'], 1)} % | {interval_percent(result)} | {fmt(result['reward_mean'])} | "
         f"{fmt(result['survival_rate'])} | {fmt(result['completion_time_s'], 0)}"
@@ -179,26 +181,52 @@ def interval_errors(results: list[dict], key: str = "success_rate") -> np.ndarra
 
 
 def effect_statement(codesign: dict, fixed: dict, comparison: dict) -> str:
-    """Plain words on whether co-design beats the fixed design, judged on the paired interval over
-    training seeds (:func:`~swarmjax.study.evaluate.paired_difference`)."""
+    """Plain words on whether co-design beats the fixed design, judged on the paired 95 % interval
+    over training seeds, test scenarios and episodes (``comparison["ci95"]``, :func:`paired_comparison`),
+    with the interval over the training seeds alone (``ci95_seeds``) beside it."""
     c, f = codesign["success_rate"], fixed["success_rate"]
-    diff, (lo, hi) = comparison["difference"], comparison["ci95"]
-    if lo is None:
-        side = "ahead of" if diff > 0 else "NOT ahead of"
-        verdict = f"co-design is {side} the best fixed design, from one training seed (no interval over seeds)"
-    elif lo > 0:
-        verdict = "co-design beats the best fixed design: the paired 95 % interval over seeds lies above 0"
+    diff, (lo, hi) = comparison["codesign_minus_fixed"], comparison["ci95"]
+    if lo > 0:
+        verdict = "co-design beats the best fixed design: the paired 95 % interval lies above 0"
     elif hi < 0:
         verdict = "co-design does NOT beat the best fixed design: the paired 95 % interval lies below 0"
     else:
         verdict = "no difference is shown between co-design and the best fixed design: the paired 95 % interval holds 0"
-    interval = "" if lo is None else f" [{100 * lo:+.1f}, {100 * hi:+.1f}]"
+    seeds, (seeds_lo, seeds_hi) = comparison["seeds"], comparison["ci95_seeds"]
+    if seeds_lo is None:
+        beside = "one training seed: the interval holds the test's noise, not training's"
+    else:
+        beside = f"over the training seeds alone [{100 * seeds_lo:+.1f}, {100 * seeds_hi:+.1f}]"
     pc, pf = (100 * paper.SUCCESS[k] for k in ("codesign", "fixed"))
     return (
         f"Success rate {100 * c:.1f} % (co-design) vs {100 * f:.1f} % (fixed), paired difference "
-        f"{100 * diff:+.1f} points{interval} over {comparison['seeds']} seeds: {verdict}. "
+        f"{100 * diff:+.1f} points [{100 * lo:+.1f}, {100 * hi:+.1f}] over {seeds} training "
+        f"seed{'s' if seeds > 1 else ''}, the test scenarios and their episodes ({beside}): {verdict}. "
         f"The paper: {pc:.0f} % vs {pf:.0f} % ({pc - pf:+.0f} points)."
     )
+
+
+def paired_comparison(evaluations: dict[str, dict], outcomes: dict[str, dict[str, np.ndarray]]) -> dict[str, Any]:
+    """Co-design minus the fixed design on the test bank (``report.json``'s ``comparison``): their
+    success paired by training seed and episode (both play the same episodes), ``ci95`` from the
+    stratified bootstrap over the training seeds, test scenarios and episodes, both sides read from
+    the same resamples (:mod:`swarmjax.study.intervals`), and ``ci95_seeds`` the Student-t interval
+    over the seeds' differences (:func:`~swarmjax.study.evaluate.paired_difference`).
+
+    ``outcomes``: the evaluation's per-episode outcomes (``evaluate/outcomes.npz``).
+    """
+    rates = [[s["success_rate"] for s in evaluations[name]["per_seed"]] for name in ("codesign", "fixed")]
+    over_seeds = paired_difference(*rates)
+    codesign, fixed = outcomes["codesign"], outcomes["fixed"]
+    bootstrap = StratifiedBootstrap(codesign["scenario"], codesign["seed"])
+    return {
+        "codesign_minus_fixed": over_seeds["difference"],
+        "ci95": bootstrap.difference_interval(codesign["success"], fixed["success"]),
+        "ci95_seeds": over_seeds["ci95_seeds"],
+        "seeds": over_seeds["seeds"],
+        "per_seed": over_seeds["per_seed"],
+        "metric": "test-bank success rate, paired by training seed and episode",
+    }
 
 
 #: How each talent's difference from the fixed design reads in words: unit scale, unit, name.
@@ -276,12 +304,15 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
         "training_codesign": "train_codesign/curves.png",
         "training_fixed": "train_fixed/curves.png",
     }
-    # A kept evaluation stage may lack per-scenario rates (it was written without them).
-    by_scenario = all("per_scenario_success" in e for e in ev.values())
+    for stage in ("sensitivity", "evaluate"):
+        if "outcomes" not in results[stage]:
+            raise SwarmjaxError(
+                f"the {stage} stage in {root / stage} kept no per-episode outcomes for its intervals; "
+                "remove that folder to run the stage again"
+            )
     outside = results["evaluate"].get("outside_training_ranges")
-    if by_scenario:
-        figures["test_scenarios"] = save_png(plot_test_scenarios(ev, outside or ()), root / "fig_test_scenarios.png",
-                                             dpi=120)
+    figures["test_scenarios"] = save_png(plot_test_scenarios(ev, outside or ()), root / "fig_test_scenarios.png",
+                                         dpi=120)
     designs = {"co-design": fin["codesign"]["design"], "fixed design": fin["fixed"]["design"]}
     figures["quadcopters"] = save_png(plot_quadcopters(designs), root / "fig_quadcopters.png", dpi=130)
     replays = results["evaluate"].get("replays", {})
@@ -292,21 +323,14 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     timings = {k: float(results[k]["seconds"]) for k in stages}
     timings["total"] = float(sum(timings.values()))
     device = device_info()
-    sensitivity = {k: v for k, v in results["sensitivity"].items() if k not in ("selection", "figure", "seconds")}
-    comparison = paired_difference(
-        [s["success_rate"] for s in ev["codesign"]["per_seed"]], [s["success_rate"] for s in ev["fixed"]["per_seed"]]
-    )
+    kept = ("selection", "figure", "outcomes", "seconds")
+    sensitivity = {k: v for k, v in results["sensitivity"].items() if k not in kept}
+    comparison = paired_comparison(ev, read_outcomes(results["evaluate"]["outcomes"]))
     report = {
         "codesign": ev["codesign"],
         "fixed": {**ev["fixed"], "selection": results["sensitivity"]["selection"]},
         "sensitivity": sensitivity,
-        "comparison": {
-            "codesign_minus_fixed": comparison["difference"],
-            "ci95": comparison["ci95"],
-            "seeds": comparison["seeds"],
-            "per_seed": comparison["per_seed"],
-            "metric": "test-bank success rate, paired by training seed",
-        },
+        "comparison": comparison,
         "decisions_per_episode": {k: ev[k]["decisions_mean"] for k in ("codesign", "fixed")},
         "baselines": {"random": ev["random"], "greedy": ev["greedy"]},
         "talents": dict(zip(TALENT_NAMES, map(float, learned))),
@@ -322,8 +346,7 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
         "device": device,
         "effect": effect_statement(ev["codesign"], ev["fixed"], comparison),
     }
-    if by_scenario:
-        report["scenarios"] = scenario_split(ev, outside)
+    report["scenarios"] = scenario_split(ev, outside)
     report["against_paper"] = paper_comparison(report)
     write_json(root / "report.json", report)
     write_text(root / "report.md", _markdown(report, results))
@@ -357,7 +380,7 @@ def _markdown(r: dict, results: dict) -> str:
         "",
         r["effect"],
         "",
-        "| policy | success rate | 95 % CI | reward | survival | completion time (s) |",
+        "| policy | success rate | 95 % CI (seeds, scenarios, episodes) | reward | survival | completion time (s) |",
         "|---|---|---|---|---|---|",
     ]
     for name, e in ev.items():
@@ -368,29 +391,31 @@ def _markdown(r: dict, results: dict) -> str:
         "![test results](fig_test_results.png)",
         "",
     ]
-    if "scenarios" in r:
-        split = r["scenarios"]
-        ahead = lambda ids: f"{len(ids)} ({', '.join(map(str, ids))})" if ids else "0"  # noqa: E731
-        lines += [
-            f"Of the {split['scenarios']} test scenarios, both designs solve {split['solved_by_both']} and both "
-            f"fail {split['failed_by_both']}. Co-design's success exceeds the fixed design's by more than "
-            f"{DECIDING_GAP:.2f} on {ahead(split['codesign_ahead'])} and falls short by as much on "
-            f"{ahead(split['fixed_ahead'])}: these scenarios decide the comparison."
-            + ("" if "outside_training_ranges" not in split else
-               " Scenarios with counts the training distribution never draws (marked * in the figure): "
-               f"{ahead(split['outside_training_ranges'])}."),
-            "",
-            "![success per test scenario](fig_test_scenarios.png)",
-            "",
-        ]
+    split = r["scenarios"]
+    ahead = lambda ids: f"{len(ids)} ({', '.join(map(str, ids))})" if ids else "0"  # noqa: E731
+    lines += [
+        f"Of the {split['scenarios']} test scenarios, both designs solve {split['solved_by_both']} and both "
+        f"fail {split['failed_by_both']}. Co-design's success exceeds the fixed design's by more than "
+        f"{DECIDING_GAP:.2f} on {ahead(split['codesign_ahead'])} and falls short by as much on "
+        f"{ahead(split['fixed_ahead'])}: these scenarios decide the comparison."
+        + ("" if "outside_training_ranges" not in split else
+           " Scenarios with counts the training distribution never draws (marked * in the figure): "
+           f"{ahead(split['outside_training_ranges'])}."),
+        "",
+        "![success per test scenario](fig_test_scenarios.png)",
+        "",
+    ]
     sens, sel = r["sensitivity"], r["fixed"]["selection"]
     lo, hi = sens["ci95"]
+    spread_lo, spread_hi = sens["along_5km_spread_ci95"]
     lines += [
         "## Can the design matter? (greedy commander, training scenarios, before training)",
         "",
         f"Success at {sens['long_range_m'] / 1000:g} km minus at {sens['range_m'] / 1000:g} km, search and cruise "
         f"held: {sens['range_15km_minus_5km']:+.3f} [{fmt(lo, 3)}, {fmt(hi, 3)}] ({sens['episodes']} paired episodes "
-        f"per point); spread along the {sens['range_m'] / 1000:g} km curve: {sens['along_5km_spread']:.3f}.",
+        f"per point); spread along the {sens['range_m'] / 1000:g} km curve: {sens['along_5km_spread']:.3f} "
+        f"[{fmt(spread_lo, 3)}, {fmt(spread_hi, 3)}]. 95 % intervals: bootstrap over the training scenarios and "
+        "their episodes, every point on the same resamples.",
         "",
         "| candidate fixed design | search | cruise (m/s) | range (km) | greedy success | greedy reward |",
         "|---|---|---|---|---|---|",

@@ -1,8 +1,9 @@
 """Testing trained runs: every seed of a run on a scenario bank, in one compiled call.
 
 The paper's testing phase uses deterministic actions and talents. Each training seed is an
-independent replicate, so the 95 % intervals here are over training seeds, which is what a claim
-like "co-design beats the fixed design" has to survive; episodes within a seed are pooled.
+independent replicate, which is what a claim like "co-design beats the fixed design" has to survive,
+so the 95 % intervals here resample the training seeds as well as the test scenarios and their
+episodes (``ci95``); ``ci95_seeds`` is the Student-t interval over the seeds' means alone.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def evaluate_run(
 ) -> dict:
     """Test every seed of ``run_dir`` for ``episodes`` episodes on ``bank``.
 
-    Returns the SPEC section 7 evaluation keys pooled over seeds, ``ci95`` over the seeds' means,
+    Returns the SPEC section 7 evaluation keys pooled over seeds, ``ci95`` and ``ci95_seeds``,
     ``per_seed`` metrics, and the ``talents`` each seed flew with; with ``replay`` (an episode
     index), also that episode of the run's chosen seed, recorded under ``"replay"``.
     """
