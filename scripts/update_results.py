@@ -40,11 +40,17 @@ def _interval(pair: Any) -> str:
     return f"[{100 * pair[0]:.1f}, {100 * pair[1]:.1f}]"
 
 
+#: The mark of an interval that is a Student-t interval over training seeds: the ``ci95`` of a report
+#: whose evaluations hold no ``ci95_seeds`` beside it.
+OVER_SEEDS = " (t over seeds)"
+
+
 def _success(result: dict | None) -> str:
     """``74.0 % [69.1, 80.8]`` of one evaluation (``success_rate`` and its ``ci95``)."""
     if not result:
         return "n/a"
-    return f"{_pct(result.get('success_rate'))} {_interval(result.get('ci95', {}).get('success_rate'))}"
+    mark = "" if "ci95_seeds" in result else OVER_SEEDS
+    return f"{_pct(result.get('success_rate'))} {_interval(result.get('ci95', {}).get('success_rate'))}{mark}"
 
 
 def _value(v: Any) -> str:
@@ -97,11 +103,13 @@ def study_command(report: dict, folder: Path) -> str:
 
 
 def _comparison(report: dict) -> str:
-    """The paired co-design minus fixed difference where the report has one, else the two rates'."""
+    """The paired co-design minus fixed difference where the report has one (its interval over seeds,
+    scenarios and episodes, and the one over seeds alone), else the two rates'."""
     c = report.get("comparison")
     if isinstance(c, dict) and "codesign_minus_fixed" in c:
         seeds = f", {c['seeds']} seeds" if "seeds" in c else ""
-        return f"{100 * c['codesign_minus_fixed']:+.1f} points {_interval(c.get('ci95'))}{seeds}"
+        beside = f" (seeds alone {_interval(c['ci95_seeds'])})" if "ci95_seeds" in c else OVER_SEEDS
+        return f"{100 * c['codesign_minus_fixed']:+.1f} points {_interval(c.get('ci95'))}{beside}{seeds}"
     codesign, fixed = report.get("codesign"), report.get("fixed")
     if codesign and fixed:
         return f"{100 * (codesign['success_rate'] - fixed['success_rate']):+.1f} points"
@@ -130,9 +138,12 @@ def _details(report: dict) -> str:
     if sens:
         lo, hi = sens["ci95"]
         span = "n/a" if lo is None else f"[{lo:+.3f}, {hi:+.3f}]"
+        spread_lo, spread_hi = sens.get("along_5km_spread_ci95") or (None, None)
+        spread_span = "" if spread_lo is None else f" [{spread_lo:.3f}, {spread_hi:.3f}]"
         parts.append(
             f"greedy success {sens['long_range_m'] / 1000:g} km minus {sens['range_m'] / 1000:g} km "
-            f"{sens['range_15km_minus_5km']:+.3f} {span}, spread along the curve {sens['along_5km_spread']:.3f}"
+            f"{sens['range_15km_minus_5km']:+.3f} {span}, spread along the curve "
+            f"{sens['along_5km_spread']:.3f}{spread_span}"
         )
     decisions = report.get("decisions_per_episode")
     if decisions:
@@ -262,7 +273,11 @@ def main(argv: list[str] | None = None) -> int:
     rebuilt_by = shlex.join(["python", "scripts/update_results.py", *map(str, args.inputs)])
     results = page(
         "Results",
-        "One row per study: test-bank success rates with their 95 % intervals over training seeds.",
+        "One row per study: test-bank success rates with their 95 % intervals, a stratified bootstrap over "
+        "training seeds, test scenarios and episodes; the greedy commander's sensitivity to the design with "
+        "95 % intervals over the training scenarios and their episodes (`swarmjax/study/intervals.py`). An "
+        f"interval marked{OVER_SEEDS} is a Student-t interval over the training seeds' means, from a report "
+        "that holds no other.",
         RESULTS_HEADER,
         [study_row(report, folder) for report, folder in studies],
         rebuilt_by,

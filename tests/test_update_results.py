@@ -16,7 +16,8 @@ DEVICE = {"summary": "cpu: 2 x cpu on Fake CPU"}
 
 
 def evaluation(rate, low, high):
-    return {"success_rate": rate, "ci95": {"success_rate": [low, high]}, "reward_mean": 1.0}
+    seeds = {"success_rate": [rate - 0.01, rate + 0.01]}
+    return {"success_rate": rate, "ci95": {"success_rate": [low, high]}, "ci95_seeds": seeds, "reward_mean": 1.0}
 
 
 def study(tmp_path, name="quick", **extra):
@@ -60,7 +61,7 @@ def test_a_run_folder_and_a_bench_output_become_one_row_each(tmp_path):
     bench.write_text(json.dumps(TRAIN_BENCH))
     results, benchmarks = rebuild(tmp_path, study(tmp_path), bench)
     [row] = table_rows(results)
-    assert "74.0 % [69.1, 80.8]" in row and "60.0 % [55.0, 65.0]" in row and "+14.0 points" in row
+    assert "74.0 % [69.1, 80.8] |" in row and "60.0 % [55.0, 65.0] |" in row and "+14.0 points" in row
     assert DEVICE["summary"] in row and "10.0 min" in row
     folder = tmp_path / "quick"
     command = f"swarmjax codesign --preset quick --seeds 3 --episodes 250 --set lr=0.0005 --out {folder}"
@@ -74,9 +75,9 @@ def test_a_run_folder_and_a_bench_output_become_one_row_each(tmp_path):
 
 
 def test_the_optional_report_parts_are_shown_when_present(tmp_path):
-    comparison = {"codesign_minus_fixed": 0.052, "ci95": [0.011, 0.093], "seeds": 15}
+    comparison = {"codesign_minus_fixed": 0.052, "ci95": [0.011, 0.093], "ci95_seeds": [0.03, 0.074], "seeds": 15}
     sensitivity = {"range_m": 5000.0, "long_range_m": 15000.0, "range_15km_minus_5km": 0.061, "ci95": [0.04, 0.08],
-                   "along_5km_spread": 0.12}  # fmt: skip
+                   "along_5km_spread": 0.12, "along_5km_spread_ci95": [0.05, 0.2]}  # fmt: skip
     decisions = {"codesign": 16.24, "fixed": 15.9}
     folder = study(tmp_path, comparison=comparison, sensitivity=sensitivity, decisions_per_episode=decisions)
     report = json.loads((folder / "report.json").read_text())
@@ -85,10 +86,27 @@ def test_the_optional_report_parts_are_shown_when_present(tmp_path):
                                     "talents": design}  # fmt: skip
     (folder / "report.json").write_text(json.dumps(report))
     [row] = table_rows(rebuild(tmp_path, folder)[0])
-    assert "+5.2 points [1.1, 9.3], 15 seeds" in row
+    assert "+5.2 points [1.1, 9.3] (seeds alone [3.0, 7.4]), 15 seeds" in row
     assert "fixed design 0.96 / 27.8 m/s / 5.0 km, candidate 1 of 2 (greedy success 0.900, 0.932)" in row
-    assert "greedy success 15 km minus 5 km +0.061 [+0.040, +0.080], spread along the curve 0.120" in row
+    assert "greedy success 15 km minus 5 km +0.061 [+0.040, +0.080], spread along the curve 0.120 [0.050, 0.200]" in row
     assert "decisions per episode codesign 16.2 / fixed 15.9" in row
+
+
+def test_a_report_with_only_intervals_over_seeds_has_them_marked(tmp_path):
+    """A report whose ``ci95`` is the Student-t interval over training seeds (it holds no
+    ``ci95_seeds`` beside it) shows that interval marked as such, never as the bootstrap's."""
+    over_seeds = {"success_rate": 0.74, "ci95": {"success_rate": [0.691, 0.808]}}
+    comparison = {"codesign_minus_fixed": 0.052, "ci95": [0.011, 0.093], "seeds": 15}
+    sensitivity = {"range_m": 5000.0, "long_range_m": 15000.0, "range_15km_minus_5km": 0.0, "ci95": [0.0, 0.0],
+                   "along_5km_spread": 0.0}  # fmt: skip
+    folder = study(tmp_path, comparison=comparison, sensitivity=sensitivity)
+    report = json.loads((folder / "report.json").read_text())
+    report["codesign"] = over_seeds
+    (folder / "report.json").write_text(json.dumps(report))
+    [row] = table_rows(rebuild(tmp_path, folder)[0])
+    assert "74.0 % [69.1, 80.8] (t over seeds) |" in row and "60.0 % [55.0, 65.0] |" in row
+    assert "+5.2 points [1.1, 9.3] (t over seeds), 15 seeds" in row
+    assert "spread along the curve 0.000 |" in row  # no interval where the report holds none
 
 
 def test_no_input_leaves_the_tables_empty_and_a_foreign_file_is_refused(tmp_path, capsys):
