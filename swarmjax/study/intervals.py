@@ -20,9 +20,13 @@ over the resamples (percentile interval).
 Why all three levels: a bank's scenarios differ far more than a scenario's episodes do (most are won
 or lost every time), so resampling episodes alone would be far too narrow, and seeds that agree (a
 deterministic policy, or trained seeds rescuing the same episodes) say nothing about the scenarios
-at all: a Student-t interval over seed means then has width 0. Resampling at every level counts the
-episode noise at the cell level as well, so the interval errs wide rather than narrow. A mean's
-interval has width 0 only where every outcome it reads is the same (no resample can then differ).
+at all: a Student-t interval over seed means then has width 0. Resampling at every level counts an
+episode's own noise at each level: the number of times one episode is drawn has a variance of
+``(2 - 1/K)(2 - 1/S) - 1/m`` (``K`` seeds, ``S`` scenarios, ``m`` episodes per cell) where a bootstrap
+of episodes alone has 1, so the interval errs wide rather than narrow. A mean's interval has width 0
+exactly where every outcome it reads is the same (``tests/test_intervals.py`` checks both ways on
+random small tests): a deterministic policy on a bank whose scenarios it wins and loses gets a
+non-zero interval, and so do seeds that rescue the same episodes.
 
 Paired statistics (two policies on the same episodes, two talent points on the same episodes) read
 one set of resamples for both sides: a drawn episode counts for both, so the pairing holds.
