@@ -105,13 +105,15 @@ def test_outcomes_that_never_differ_give_an_interval_of_width_0():
     episodes=st.integers(1, 9),
     scenarios=st.integers(1, 4),
     outcomes=st.lists(st.booleans(), min_size=27, max_size=27),
+    rewards=st.lists(st.floats(-2.0, 2.0), min_size=27, max_size=27),
 )
-def test_a_mean_has_width_0_exactly_where_its_outcomes_are_all_the_same(seeds, episodes, scenarios, outcomes):
+def test_a_mean_has_width_0_exactly_where_its_outcomes_are_all_the_same(seeds, episodes, scenarios, outcomes, rewards):
     scenario, seed = episode_layout([episodes] * seeds, scenarios)
-    won = np.asarray(outcomes[: seeds * episodes])
-    low, high = StratifiedBootstrap(scenario, seed).interval(won)
-    assert 0.0 <= low <= high <= 1.0
-    assert (high > low) == (won.min() != won.max())
+    boot = StratifiedBootstrap(scenario, seed)
+    for values in (np.asarray(outcomes[: seeds * episodes]), np.asarray(rewards[: seeds * episodes])):
+        low, high = boot.interval(values)
+        assert values.min() <= low <= high <= values.max()  # a rate stays in [0, 1], to the last bit
+        assert (high > low) == (values.min() != values.max())
 
 
 def test_paired_sides_read_the_same_resamples():

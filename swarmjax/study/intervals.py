@@ -135,12 +135,14 @@ class StratifiedBootstrap:
             raise SwarmjaxError(f"outcomes of {values.shape[-1:]} episodes for a bootstrap of {self.episodes}")
         weight = np.broadcast_to(1.0 if where is None else np.asarray(where, np.float64), values.shape)
         rows, w = values.reshape(-1, self.episodes), weight.reshape(-1, self.episodes)
-        kept = w.sum(axis=1)
+        read = w > 0
         with np.errstate(invalid="ignore", divide="ignore"):
-            # Centred on each row's own mean, so outcomes that are all the same give exactly that mean.
-            centre = (np.where(w > 0, rows, 0.0) * w).sum(axis=1) / kept
-            deviation = np.where(w > 0, rows - centre[:, None], 0.0) * w
-            means = centre + (self.counts @ deviation.T) / (self.counts @ w.T)
+            means = (self.counts @ (np.where(read, rows, 0.0) * w).T) / (self.counts @ w.T)
+        # A mean lies between the least and the largest outcome it reads; clipped there, rounding can
+        # neither move it out (a rate below 0) nor give outcomes that are all the same another mean.
+        low = np.where(read, rows, np.inf).min(axis=1)
+        high = np.where(read, rows, -np.inf).max(axis=1)
+        means = np.clip(means, low, high)
         return means.reshape(-1, *values.shape[:-1])
 
     def interval(self, values, where=None) -> list[float | None]:
