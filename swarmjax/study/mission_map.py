@@ -72,7 +72,7 @@ def mission_map(
     """
     rows = []
     for mission in mission_family() if missions is None else missions:
-        rows.append(_row(mission, map_sensitivity(map_spec, cfg, model_path, mission=mission)))
+        rows.append(_row(mission, map_sensitivity(map_spec, cfg, model_path, mission=mission)[0]))
         if progress is not None:
             progress(rows[-1])
     return {
