@@ -76,7 +76,8 @@ def test_seeds_that_rescue_the_same_episodes_still_get_the_tests_interval():
     assert low < result["success_rate"] < high
     widths = {metric: high - low for metric, (low, high) in result["ci95"].items()}
     assert widths["reward_mean"] > 0 and widths["completion_time_s"] > 0
-    assert widths["survival_rate"] == 0.0  # every robot of every episode came back
+    # Every robot of every one of the 72 episodes came back: the rule of three's 3 / 72 below 1.
+    assert result["ci95"]["survival_rate"] == pytest.approx([1.0 - 3 / 72, 1.0])
     alone = combine(seeds[:1], num_scenarios=8)
     assert alone["ci95_seeds"]["success_rate"] == [None, None] and None not in alone["ci95"]["success_rate"]
     # Completion time is a mean over the successes only.

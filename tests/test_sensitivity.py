@@ -76,10 +76,10 @@ def test_the_kept_outcomes_give_back_every_interval(sensitivity, tmp_path):
     assert near["success"].shape == (TINY.curve_points, TINY.episodes) and near["scenario"].shape == (TINY.episodes,)
     np.testing.assert_array_equal(near["scenario"], far["scenario"])
     bootstrap = StratifiedBootstrap(near["scenario"], near["seed"])
-    assert summary["ci95"] == bootstrap.difference_interval(far["success"], near["success"])
-    assert summary["along_5km_spread_ci95"] == bootstrap.spread_interval(near["success"])
+    assert summary["ci95"] == bootstrap.difference_interval(far["success"], near["success"], bounds=(-1.0, 1.0))
+    assert summary["along_5km_spread_ci95"] == bootstrap.spread_interval(near["success"], bounds=(0.0, 1.0))
     for point, success in zip(summary["along_5km_curve"], near["success"]):
-        assert point["success"] == success.mean() and point["ci95"] == bootstrap.interval(success)
+        assert point["success"] == success.mean() and point["ci95"] == bootstrap.interval(success, bounds=(0.0, 1.0))
     np.testing.assert_allclose(kept["surface"]["talents"][:, 2], [p["talents"]["range_m"] for p in summary["surface"]])
 
 
