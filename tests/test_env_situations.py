@@ -1,4 +1,5 @@
-"""Hand-built situations: rescue, detection, time-out, and each adversary type."""
+"""Hand-built situations: rescue, detection, time-out, and each adversary type, with the critical
+path and the failure cause each one is known to have."""
 
 import dataclasses
 import functools
@@ -10,7 +11,18 @@ import pytest
 
 from swarmjax.env import EnvConfig, SwarmEnv
 from swarmjax.env import dynamics
-from swarmjax.env.types import DEAD, IDLE, SEARCHING
+from swarmjax.env.types import (
+    DEAD,
+    IDLE,
+    LOST_TO_BOMB,
+    LOST_TO_PATROL,
+    NO_FAILURE,
+    SEARCHING,
+    SPLIT_NAMES,
+    TIME_LIMIT,
+    UGVS_LOST_BOMB,
+    UGVS_LOST_PATROL,
+)
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import make_scenario
 from swarmjax.scenario.routes import AGGRESSIVE, CAUTIOUS, floyd_warshall, path_nodes
@@ -54,6 +66,17 @@ def _run(world, scenario, actions=(), key=0, max_steps=100):
     return state, ts, history
 
 
+def _critical_path(ts):
+    """The last step's critical path as host values, checked: a split of the mission time into
+    non-negative parts, and a failure cause exactly when the mission failed."""
+    facts = {name: np.asarray(ts.extras[name]) for name in ts.extras}
+    split = dict(zip(SPLIT_NAMES, facts["split_s"].tolist()))
+    assert min(split.values()) >= 0.0
+    np.testing.assert_allclose(sum(split.values()), float(ts.extras["time_s"]), rtol=1e-5, atol=1e-4)
+    assert (int(facts["failure_cause"]) == NO_FAILURE) == bool(ts.extras["success"])
+    return facts, split
+
+
 def test_rescue_by_indoor_search_gives_eq12_reward(world):
     scen = make_scenario(world["city"], CONFIG, suspects=[int(world["far"][3])], goal=0, uav_robots=(), ugv_robots=(4,))
     state, ts, _ = _run(world, scen, [CAUTIOUS * B + 0])
@@ -61,6 +84,13 @@ def test_rescue_by_indoor_search_gives_eq12_reward(world):
     expected = 1.0 - float(state.time) / float(scen.t_max) + 1.0
     np.testing.assert_allclose(float(ts.reward), expected, rtol=1e-5)
     assert float(state.search.indoor[0]) == pytest.approx(float(state.search.u_in))
+    # The UGV platoon found the victim by its own search: the whole path is its drive and search.
+    facts, split = _critical_path(ts)
+    assert int(facts["detector"]) == int(facts["finisher"]) == int(facts["critical_platoon"]) == U
+    assert float(facts["detection_s"]) == pytest.approx(float(state.time))
+    assert split["uav_flight"] == split["uav_sweep"] == 0.0 and split["waiting"] < 1e-3
+    route_m = float(scen.route_dist[CAUTIOUS, int(scen.depot), 0])
+    np.testing.assert_allclose(split["ugv_drive"], route_m / CONFIG.ugv_speed, rtol=1e-4)
 
 
 def test_uav_detection_makes_belief_one_hot_and_ugvs_converge(world):
@@ -78,6 +108,14 @@ def test_uav_detection_makes_belief_one_hot_and_ugvs_converge(world):
     assert not bool(jnp.any(masks[:U]))
     assert not bool(jnp.any(masks[U:, :, jnp.arange(B) != 1]))
     assert bool(ts.extras["success"])
+    # The UAV platoon's flight and sweep up to the detection, then the UGV platoon's drive and approach.
+    facts, split = _critical_path(ts)
+    assert int(facts["detector"]) == 0 and int(facts["finisher"]) == U
+    # (Located during the step that ends once the UGV platoon, still driving to suspect 2, stands idle.)
+    detection_s = float(facts["detection_s"])
+    assert 0.0 < detection_s <= float(first.time)
+    np.testing.assert_allclose(split["uav_flight"] + split["uav_sweep"], detection_s, rtol=1e-5)
+    assert split["uav_flight"] > 0 and split["uav_sweep"] > 0 and split["ugv_search"] > 0
 
 
 def test_time_out_fails_at_t_max(world):
@@ -85,6 +123,8 @@ def test_time_out_fails_at_t_max(world):
     state, ts, _ = _run(world, scen)
     assert bool(ts.last()) and not bool(ts.extras["success"]) and float(ts.reward) == -1.0
     assert float(state.time) == pytest.approx(20.0)
+    facts, _ = _critical_path(ts)
+    assert int(facts["failure_cause"]) == TIME_LIMIT and int(facts["detector"]) == -1
 
 
 def _route_through_bomb(world):
@@ -109,6 +149,9 @@ def test_bomb_destroys_ugvs_on_the_aggressive_route(world):
     state, ts, _ = _run(world, scen, [AGGRESSIVE * B + 0])
     assert int(state.platoons.robots[U]) == 0 and int(state.platoons.status[U]) == DEAD
     assert bool(ts.last()) and float(ts.reward) == -1.0 and float(ts.extras["survival"]) == 0.0
+    facts, split = _critical_path(ts)
+    assert int(facts["failure_cause"]) == UGVS_LOST_BOMB and int(facts["lost_to"][U]) == LOST_TO_BOMB
+    assert int(facts["finisher"]) == U and split["ugv_drive"] > 0 and split["ugv_search"] == 0.0
     # The normal and cautious classes route around it (or cannot reach the building at all).
     _, ts0 = world["reset"](jax.random.key(0), world["env"].default_params(), scen)
     normal_ok = bool(ts0.observation.action_mask[B])
@@ -146,6 +189,21 @@ def test_dynamic_adversary_is_engaged_and_neutralised_by_ugvs(world):
     assert gone is not None, "the adversary was never neutralised"
     assert float(gone.adversaries.health[0]) == 0.0
     assert float(gone.platoons.health[U]) < 1.0  # both sides lose health
+
+
+def test_a_ugv_platoon_shot_at_its_goal_fails_the_mission_to_a_patrol(world):
+    """One UGV robot searching a large building among three patrols: their fire (or a hit) destroys it
+    long before three adversaries could be worn down by one robot."""
+    big = int(world["big"][0])
+    entrance = int(world["ent"][big])
+    gunners = [("dynamic", [entrance], 60.0, 0.0)] * 3
+    scen = make_scenario(world["city"], CONFIG, suspects=[big], goal=0, uav_robots=(), ugv_robots=(1,),
+                         adversaries=gunners)
+    state, ts, _ = _run(world, scen, [AGGRESSIVE * B + 0])
+    assert bool(ts.last()) and int(state.platoons.status[U]) == DEAD
+    facts, split = _critical_path(ts)
+    assert int(facts["failure_cause"]) == UGVS_LOST_PATROL and int(facts["lost_to"][U]) == LOST_TO_PATROL
+    assert split["ugv_search"] > 0
 
 
 def test_smoke_slows_uavs_and_hides_them_from_dynamic_adversaries(world):

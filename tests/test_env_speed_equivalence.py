@@ -1,5 +1,5 @@
 """The fast paths of the simulator change nothing: the batched tick loop (the unrolled Threefry is
-``tests/test_rng.py``'s).
+``tests/test_rng.py``'s); and the critical path the batched loop records splits every mission time.
 
 * ``run_until_decision`` under ``vmap`` packs the environments that still need ticks into a
   narrower batch (``dynamics._run_batched``), picked by index; every environment must come out
@@ -12,8 +12,8 @@
   compared, and then the record is to be made again.
 """
 
+import functools
 import hashlib
-
 
 import jax
 import jax.numpy as jnp
@@ -22,6 +22,8 @@ import pytest
 
 from swarmjax.env import EnvConfig, SwarmEnv, greedy_policy, random_policy
 from swarmjax.env import dynamics
+from swarmjax.env.timeline import episode_facts
+from swarmjax.env.types import DEAD, FAILURE_CAUSES, NO_FAILURE, TIME_LIMIT, UGVS_LOST_BOMB, UGVS_LOST_RANGE
 from swarmjax.maps import default_map
 from swarmjax.scenario.banks import scenario_bank
 from swarmjax.scenario.types import SPEC_FIELDS
@@ -143,3 +145,29 @@ def test_outcomes_match_the_recorded_simulator(batched):
         else:  # other random streams: the same simulator up to noise
             assert abs(succ - ref[0]) <= 0.2 * PER_GROUP, (group, got[group], ref)
             assert abs(dec - ref[1]) <= 0.2 * ref[1], (group, got[group], ref)
+
+
+def test_the_critical_path_splits_every_mission_time(batched):
+    """Rescues and failures of the batched loop: the split's parts are non-negative and sum to the
+    mission time, a failure cause is given exactly for the failures, and it agrees with the end state."""
+    (out, state), _, _, _ = batched
+    config = EnvConfig()
+    facts = jax.tree.map(np.asarray, jax.jit(jax.vmap(functools.partial(episode_facts, config)))(state))
+    ok, time_s = np.asarray(out["success"]), np.asarray(out["time_s"])
+    assert np.asarray(state.done).all() and ok.any() and not ok.all()
+    split = facts["split_s"]
+    assert (split >= 0).all()
+    np.testing.assert_allclose(split.sum(axis=-1), time_s, rtol=1e-5, atol=1e-3)
+    cause = facts["failure_cause"]
+    np.testing.assert_array_equal(cause == NO_FAILURE, ok)
+    assert ((cause >= 0) & (cause < len(FAILURE_CAUSES))).all()
+    ugv_dead = (np.asarray(state.platoons.status)[:, config.n_uav :] == DEAD).all(axis=-1)
+    lost = (cause >= UGVS_LOST_BOMB) & (cause <= UGVS_LOST_RANGE)
+    np.testing.assert_array_equal(lost, ~ok & ugv_dead)
+    assert (time_s[cause == TIME_LIMIT] >= np.asarray(state.scenario.t_max)[cause == TIME_LIMIT] - 1e-3).all()
+    # A rescue: located first, then reached by a UGV platoon, whose part closes the path.
+    finisher, detector = facts["finisher"][ok], facts["detector"][ok]
+    assert (finisher >= config.n_uav).all() and (detector >= 0).all()
+    assert (facts["detection_s"][ok] <= time_s[ok] + 1e-3).all()
+    critical = facts["critical_platoon"]
+    assert ((critical == facts["detector"]) | (critical == facts["finisher"])).all()

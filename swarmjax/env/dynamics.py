@@ -23,7 +23,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from swarmjax import rng
-from swarmjax.env import adversaries, search
+from swarmjax.env import adversaries, search, timeline
 from swarmjax.config import EnvConfig
 from swarmjax.env.types import DEAD, IDLE, MOVING, SEARCHING, TALENT_CRUISE, Adversaries, Platoons, State
 from swarmjax.maps.citymap import CityMap
@@ -156,7 +156,8 @@ def _advance(config: EnvConfig, city: CityMap, state: State, routes) -> _Pending
 
 
 def _settle(config: EnvConfig, state: State, pend: _Pending, hit: jnp.ndarray) -> State:
-    """The second half of a tick: hits, engagements, search progress and the platoons' new status."""
+    """The second half of a tick: hits, engagements, search progress, the platoons' new status and
+    the timeline's record of the tick."""
     scen, dt, goal = state.scenario, pend.dt, pend.goal
     uav = is_uav(config)
     p, adv_end = adversaries.apply_exposure(
@@ -176,7 +177,11 @@ def _settle(config: EnvConfig, state: State, pend: _Pending, hit: jnp.ndarray) -
     status = jnp.where(broken, DEAD, status)
     still = status != MOVING
     p = p.replace(status=status, nxt=jnp.where(still, p.node, p.nxt), along=jnp.where(still, 0.0, p.along))
-    return state.replace(platoons=p, search=srch, adversaries=adv_end, time=state.time + dt)
+    time = state.time + dt
+    record = timeline.record(
+        config, scen, state.timeline, state.platoons, p, state.search, srch, pend.exposure.bombed, time, dt
+    )
+    return state.replace(platoons=p, search=srch, adversaries=adv_end, timeline=record, time=time)
 
 
 def tick(config: EnvConfig, city: CityMap, state: State, key: jax.Array) -> State:
@@ -273,7 +278,7 @@ def _unpack(packed, spec):
     return jax.tree.unflatten(treedef, leaves)
 
 
-_DYNAMIC = ("platoons", "search", "adversaries", "time", "key")
+_DYNAMIC = ("platoons", "search", "adversaries", "timeline", "time", "key")
 
 
 @struct.dataclass

@@ -13,8 +13,10 @@ through ``EnvParams`` at reset and stay in the state for the episode.
 Reward (paper Eq. 12) comes at the last step: ``tau + Lambda`` on success (``tau = 1 - t / T_max``,
 ``Lambda`` = robots alive / robots at start), ``-1`` on failure (time out, no functional UGV left,
 or nobody busy with nothing left to order). ``TimeStep.extras`` always holds ``success``,
-``survival``, ``time_s``, ``return`` and ``ticks`` (simulation ticks this step); they describe the
-finished episode at the LAST step.
+``survival``, ``time_s``, ``return``, ``ticks`` (simulation ticks this step) and the critical path
+(:func:`swarmjax.env.timeline.episode_facts`: ``split_s``, ``detection_s``, ``detector``,
+``finisher``, ``critical_platoon``, ``failure_cause``, ``lost_to``); they describe the finished
+episode at the LAST step.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax.env import adversaries, dynamics, search
+from swarmjax.env import adversaries, dynamics, search, timeline
 from swarmjax.config import EnvConfig
 from swarmjax.env.observe import observe
 from swarmjax.env.types import (
@@ -126,6 +128,7 @@ class SwarmEnv:
             platoons=platoons,
             search=search.initial_search(scenario, u_out, u_in),
             adversaries=adversaries.initial_adversaries(scenario),
+            timeline=timeline.initial_timeline(cfg),
             robots_start=jnp.sum(scenario.robots).astype(jnp.int32),
             range_start=range_start,
             time=jnp.array(0.0, jnp.float32),
@@ -176,6 +179,7 @@ class SwarmEnv:
             "time_s": state.time,
             "return": jnp.where(state.done, self.final_reward(state), 0.0),
             "ticks": ticks,
+            **timeline.episode_facts(self.config, state),
         }
         return TimeStep(
             step_type=jnp.asarray(step_type, jnp.int32),

@@ -123,7 +123,8 @@ class SwarmGymEnv(gym.Env):
         self._state, ts = self._step(self._state, np.int32(action))
         obs = self._observe(ts)
         terminated = bool(ts.last())
-        info = {k: np.asarray(v).item() for k, v in jax.device_get(ts.extras).items()} if terminated else {}
+        extras = jax.device_get(ts.extras) if terminated else {}
+        info = {k: np.asarray(v).item() if np.ndim(v) == 0 else np.asarray(v) for k, v in extras.items()}
         return obs, float(ts.reward), terminated, False, info
 
     def action_masks(self) -> np.ndarray:

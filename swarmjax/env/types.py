@@ -99,7 +99,9 @@ class TimeStep:
         discount: ``f32[]`` 0 at termination, 1 otherwise (time-outs are terminal: the mission failed).
         observation: :class:`Observation`.
         extras: ``dict[str, Array]`` episode facts for metrics (``success``, ``survival``,
-            ``time_s`` ...).
+            ``time_s`` ..., and the critical path: ``split_s`` ``f32[5]`` in the order of
+            :data:`SPLIT_NAMES`, ``failure_cause`` one of :data:`FAILURE_CAUSES`; see
+            :func:`swarmjax.env.timeline.episode_facts`).
     """
 
     step_type: jnp.ndarray
@@ -195,6 +197,49 @@ class Adversaries:
     alive: jnp.ndarray
 
 
+#: Why a platoon was lost (``Timeline.lost_to``): still functional (or never used), a bomb, a
+#: dynamic adversary's hits or fire (a patrol), or its range ran out.
+NOT_LOST, LOST_TO_BOMB, LOST_TO_PATROL, LOST_TO_RANGE = 0, 1, 2, 3
+LOSS_NAMES = ("not_lost", "bomb", "patrol", "range")
+
+#: Why an episode failed (``TimeStep.extras["failure_cause"]``): rescued (no failure); the last
+#: functional UGV platoon was lost (to a bomb, a patrol or its range: the ``LOST_TO_*`` of that
+#: platoon); ``T_max`` was reached; or nobody was busy and no idle platoon could reach an open suspect.
+NO_FAILURE, TIME_LIMIT, STUCK = 0, 4, 5
+UGVS_LOST_BOMB, UGVS_LOST_PATROL, UGVS_LOST_RANGE = LOST_TO_BOMB, LOST_TO_PATROL, LOST_TO_RANGE
+FAILURE_CAUSES = ("none", "ugvs_lost_bomb", "ugvs_lost_patrol", "ugvs_lost_range", "time_limit", "stuck")
+
+#: The critical-path split of the mission time (``TimeStep.extras["split_s"]``), in this order.
+SPLIT_NAMES = ("uav_flight", "uav_sweep", "ugv_drive", "ugv_search", "waiting")
+
+
+@struct.dataclass
+class Timeline:
+    """What each platoon did and when: the record behind the critical path (``docs/simulator.md``).
+
+    A tick's seconds count in the status each platoon had at the tick's start (a status holds
+    for the whole tick) and in the phase of the mission at its start.
+
+    Attributes:
+        busy_s: ``f32[P, 2, 2]`` seconds each platoon slot spent busy, indexed ``[slot, phase,
+            activity]``: phase 0 before the victim's building is known, 1 after; activity 0 MOVING
+            (UAV flight, UGV drive), 1 SEARCHING (UAV facade sweep, UGV indoor search or approach).
+        detection_s: ``f32[]`` mission time at which the victim's building became known (-1 before).
+        detector: ``i32[]`` slot of the platoon that located it, -1 before: a UAV sweeping the goal's
+            facade, or a UGV searching it that reached the victim (several at once: the lowest slot).
+        rescuer: ``i32[]`` slot of the UGV platoon that reached the victim (-1 before; lowest slot).
+        lost_to: ``i32[P]`` why each platoon was lost (``NOT_LOST``, ``LOST_TO_BOMB`` ...).
+        last_lost: ``i32[]`` slot of the UGV platoon lost last (-1 while none is; lowest slot of a tick).
+    """
+
+    busy_s: jnp.ndarray
+    detection_s: jnp.ndarray
+    detector: jnp.ndarray
+    rescuer: jnp.ndarray
+    lost_to: jnp.ndarray
+    last_lost: jnp.ndarray
+
+
 @struct.dataclass
 class State:
     """The whole simulator state of one episode (a pytree; batch with ``vmap``).
@@ -205,6 +250,7 @@ class State:
         platoons: :class:`Platoons`.
         search: :class:`Search`.
         adversaries: :class:`Adversaries`.
+        timeline: :class:`Timeline`.
         robots_start: ``i32[]`` robots at the start of the mission.
         range_start: ``f32[P]`` range at the start (for normalising the observation).
         time: ``f32[]`` mission time in seconds.
@@ -219,6 +265,7 @@ class State:
     platoons: Platoons
     search: Search
     adversaries: Adversaries
+    timeline: Timeline
     robots_start: jnp.ndarray
     range_start: jnp.ndarray
     time: jnp.ndarray

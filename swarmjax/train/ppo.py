@@ -339,7 +339,8 @@ def make_trainer(
                 # never bootstrap through it, whatever the discount says.
                 cont=ts.discount * (1.0 - last),
                 last=last,
-                extras=ts.extras,
+                # Only what the episode metrics read travels with the rollout (the rest is per-episode detail).
+                extras={name: ts.extras[name] for name in EPISODE_EXTRAS},
             )
             keep = lambda new, old: jnp.where(last.reshape(-1, *[1] * (old.ndim - 1)), new, old)  # noqa: E731
             r = Runner(env_state, ts.observation, last, keep(next_y, r.talent_y), keep(next_logp, r.talent_logp))
