@@ -48,7 +48,8 @@ def rollout(
 
     Returns:
         Per-episode arrays: ``success`` (bool), ``reward``, ``survival`` (fraction of robots
-        alive), ``time_s`` (mission time) and ``decisions``.
+        alive), ``time_s`` (mission time), ``decisions`` and the critical path
+        (:func:`swarmjax.env.timeline.episode_facts`).
     """
     if episodes < 1:
         raise SwarmjaxError(f"rollout needs at least one episode, got {episodes}")

@@ -39,9 +39,11 @@ def test_make_picks_map_scenarios_and_config():
     np.testing.assert_array_equal(params.talents, env.default_params().talents)
     # A sampled scenario per episode: the rollout's shapes, traced without compiling the simulator.
     out = jax.eval_shape(lambda k: swarmjax.rollout(env, greedy_policy, k, 5, params=params), jax.random.key(0))
-    assert {name: x.shape for name, x in out.items()} == dict.fromkeys(
-        ("success", "reward", "survival", "time_s", "decisions"), (5,)
-    )
+    scalars = ("success", "reward", "survival", "time_s", "decisions", "detection_s", "detector", "finisher",
+               "critical_platoon", "failure_cause")
+    assert {name: x.shape for name, x in out.items()} == {
+        **dict.fromkeys(scalars, (5,)), "split_s": (5, 5), "lost_to": (5, env.config.n_platoons)
+    }
 
 
 @pytest.mark.parametrize(

@@ -16,7 +16,7 @@ from swarmjax.env.render import Trajectory, animate, plot_replay
 from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.plot import plot_map
 from swarmjax.maps.procedural import procedural_city
-from swarmjax.study import ablations, nested_report, report, sensitivity
+from swarmjax.study import ablations, critical_path, nested_report, report, sensitivity
 from swarmjax.study.drawing import plot_quadcopters
 from swarmjax.train.curves import plot_curves
 
@@ -91,7 +91,24 @@ def _plots(city, front):
             "codesign": evaluations["codesign"], "fixed": evaluations["fixed"], "baselines": baselines}}), 1),
         "plot_ablations": (ablations.plot_ablations, ({"base": evaluations["codesign"]},), 1),
         "plot_sensitivity": (sensitivity.plot_sensitivity, (_sensitivity(talents),), 1),
+        "plot_critical_path": (critical_path.plot_critical_path, (_critical_paths(),), 2),
     }  # fmt: skip
+
+
+def _critical_paths():
+    """Two policies' critical paths: one with rescues and failures, one that never fails."""
+    from swarmjax.env import EnvConfig
+
+    n, p = 3, EnvConfig().n_platoons
+    out = {"success": np.array([True, True, False]), "time_s": np.array([100.0, 80.0, 120.0]),
+           "split_s": np.array([[20, 30, 40, 10, 0], [0, 0, 50, 30, 0], [30, 30, 60, 0, 0.0]]),
+           "detection_s": np.array([50.0, 80.0, 60.0]), "detector": np.array([0, 4, 1]),
+           "critical_platoon": np.array([0, 4, 5]), "failure_cause": np.array([0, 0, 1]),
+           "lost_to": np.zeros((n, p), np.int32)}  # fmt: skip
+    never_fails = {name: v[:2] for name, v in out.items()}
+    config = EnvConfig()
+    return {"greedy": critical_path.critical_path_summary(out, config),
+            "fixed": critical_path.critical_path_summary(never_fails, config)}  # fmt: skip
 
 
 def _sensitivity(talents):

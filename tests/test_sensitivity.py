@@ -49,6 +49,10 @@ def test_the_map_flies_every_point_on_the_training_scenarios_only(sensitivity):
         assert far["talents"]["range_m"] == TINY.long_range_m
         assert far["talents"]["search_speed"] == near["talents"]["search_speed"]
         assert 0.0 <= near["success"] <= 1.0 and near["ci95"][0] <= near["success"] <= near["ci95"][1]
+    for point in [*sensitivity["along_5km_curve"], *sensitivity["at_long_range"], *sensitivity["surface"]]:
+        path = point["critical_path"]
+        assert path["successful"]["episodes"] + path["failed"]["episodes"] == TINY.episodes
+        assert path["successful"]["episodes"] == round(point["success"] * TINY.episodes)
     gains = [f["success"] - n["success"] for n, f in zip(sensitivity["along_5km_curve"], sensitivity["at_long_range"])]
     assert sensitivity["range_15km_minus_5km"] == pytest.approx(np.mean(gains))
 

@@ -152,6 +152,16 @@ def test_the_report_says_which_test_scenarios_decide_the_comparison(study):
     assert "marked * in the figure" in (out / "report.md").read_text()
 
 
+def test_the_report_shows_the_critical_path_of_the_trained_policies_and_the_greedy_commander(study):
+    out, cfg, report = study
+    assert report["figures"]["critical_path"] == "fig_critical_path.png"
+    for name in ("codesign", "fixed"):
+        path = report[name]["critical_path"]
+        assert path["successful"]["episodes"] + path["failed"]["episodes"] == cfg.seeds * cfg.episodes
+    text = (out / "report.md").read_text()
+    assert "## The critical path" in text and "| greedy, " in text and "![critical path](fig_critical_path.png)" in text
+
+
 def test_scenario_split_counts_shared_outcomes_and_the_scenarios_either_design_wins():
     rates = {
         # Scenario 4's gap is exactly DECIDING_GAP (0.25, exact in binary): not more than it.

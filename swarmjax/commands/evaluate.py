@@ -1,6 +1,8 @@
 """``swarmjax evaluate (RUN | --policy random|greedy)``: success, reward, survival, completion time.
 
-Prints a short table, or with ``--json`` one JSON object with the SPEC section 7 keys. A RUN is
+Prints a short table, or with ``--json`` one JSON object with the SPEC section 7 keys and the
+``critical_path`` (how the mission time splits, successes and failures apart, and why the
+failures failed: :func:`swarmjax.study.critical_path.critical_path_summary`). A RUN is
 tested as in the paper's testing phase: deterministic actions and talents, every training seed,
 intervals over the seeds. ``--talents S,C,R`` flies a baseline commander with that design instead
 of the environment's default: a policy-free check of how much the body matters on a bank (if the
@@ -130,4 +132,11 @@ def _evaluate(args: argparse.Namespace) -> int:
         for name in ("success_rate", "reward_mean", "survival_rate", "completion_time_s"):
             lo, hi = ci[name]
             sys.stdout.write(f"  {name:18s} {fmt(result[name]):>9s}  95% CI [{fmt(lo)}, {fmt(hi)}]\n")
+        path = result["critical_path"]
+        for group in ("successful", "failed"):
+            split = path[group]["split_s"] or {}
+            parts = ", ".join(f"{part} {seconds:.1f}" for part, seconds in split.items())
+            sys.stdout.write(f"  critical path, {group} ({path[group]['episodes']}): {parts or 'none'} s\n")
+        causes = ", ".join(f"{cause} {c['count']}" for cause, c in path["failure_causes"].items() if c["count"])
+        sys.stdout.write(f"  failure causes: {causes or 'none'}\n")
     return 0

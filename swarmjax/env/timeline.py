@@ -39,14 +39,14 @@ from swarmjax.scenario.types import Scenario
 
 def initial_timeline(config: EnvConfig) -> Timeline:
     """Nothing done yet, nobody lost, the victim not located."""
-    none = jnp.array(-1, jnp.int32)
+    nobody = jnp.zeros((config.n_platoons,), bool)
     return Timeline(
         busy_s=jnp.zeros((config.n_platoons, 2, 2), jnp.float32),
         detection_s=jnp.array(-1.0, jnp.float32),
-        detector=none,
-        rescuer=none,
+        located_by=nobody,
+        reached_by=nobody,
         lost_to=jnp.full((config.n_platoons,), NOT_LOST, jnp.int32),
-        last_lost=none,
+        lost_s=jnp.full((config.n_platoons,), -1.0, jnp.float32),
     )
 
 
@@ -73,22 +73,30 @@ def record(
     # UGVs if they reached it (which is the rescue too), else UAVs that saw it.
     at_goal = (start.status == SEARCHING) & (start.goal == scenario.goal)
     located = search_end.detected & ~search_start.detected
-    finder = jnp.argmax(at_goal & (uav != search_end.rescued)).astype(jnp.int32)
     rescued = search_end.rescued & ~search_start.rescued
-    rescuer = jnp.argmax(at_goal & ~uav).astype(jnp.int32)
 
     lost = (start.status != DEAD) & (end.status == DEAD)
     shot = (end.robots <= 0) | (end.health <= 0.0)
     cause = jnp.where(bombed, LOST_TO_BOMB, jnp.where(shot, LOST_TO_PATROL, LOST_TO_RANGE))
-    ugv_lost = lost & ~uav
     return Timeline(
         busy_s=busy_s,
         detection_s=jnp.where(located, time_end, timeline.detection_s),
-        detector=jnp.where(located, finder, timeline.detector),
-        rescuer=jnp.where(rescued, rescuer, timeline.rescuer),
+        located_by=jnp.where(located, at_goal & (uav != search_end.rescued), timeline.located_by),
+        reached_by=jnp.where(rescued, at_goal & ~uav, timeline.reached_by),
         lost_to=jnp.where(lost, cause, timeline.lost_to),
-        last_lost=jnp.where(jnp.any(ugv_lost), jnp.argmax(ugv_lost).astype(jnp.int32), timeline.last_lost),
+        lost_s=jnp.where(lost, time_end, timeline.lost_s),
     )
+
+
+def _lowest(mask: jnp.ndarray) -> jnp.ndarray:
+    """``i32[]`` the lowest slot where ``mask`` holds, -1 where it holds nowhere."""
+    return jnp.where(jnp.any(mask), jnp.argmax(mask), -1).astype(jnp.int32)
+
+
+def _largest(values: jnp.ndarray, mask: jnp.ndarray) -> jnp.ndarray:
+    """``i32[]`` the slot of the largest of the non-negative ``values`` where ``mask`` holds (the
+    lowest slot of a tie), -1 where it holds nowhere."""
+    return _lowest(mask & (values == jnp.max(jnp.where(mask, values, -1.0))))
 
 
 def episode_facts(config: EnvConfig, state: State) -> dict[str, jnp.ndarray]:
@@ -105,16 +113,17 @@ def episode_facts(config: EnvConfig, state: State) -> dict[str, jnp.ndarray]:
     """
     tl, p, rescued = state.timeline, state.platoons, state.search.rescued
     uav = jnp.arange(config.n_platoons) < config.n_uav
+    detector = _lowest(tl.located_by)
     ugv_left = ~uav & (p.status != DEAD)
-    busy = jnp.sum(tl.busy_s, axis=(1, 2))
-    busiest_left = jnp.argmax(jnp.where(ugv_left, busy, -1.0)).astype(jnp.int32)
-    finisher = jnp.where(rescued, tl.rescuer, jnp.where(jnp.any(ugv_left), busiest_left, tl.last_lost))
+    last_lost = _largest(tl.lost_s, ~uav & (tl.lost_to != NOT_LOST))
+    busiest_left = _largest(jnp.sum(tl.busy_s, axis=(1, 2)), ugv_left)
+    finisher = jnp.where(rescued, _lowest(tl.reached_by), jnp.where(jnp.any(ugv_left), busiest_left, last_lost))
 
-    detected = tl.detector >= 0
-    before = jnp.where(detected, tl.busy_s[jnp.maximum(tl.detector, 0), 0], 0.0)  # [2] moving, searching
+    detected = detector >= 0
+    before = jnp.where(detected, tl.busy_s[jnp.maximum(detector, 0), 0], 0.0)  # [2] moving, searching
     closing = tl.busy_s[jnp.maximum(finisher, 0)]  # [2, 2]
     after = jnp.where(finisher >= 0, closing[1] + jnp.where(detected, 0.0, closing[0]), 0.0)
-    by_uav = detected & (tl.detector < config.n_uav)
+    by_uav = detected & (detector < config.n_uav)
     busy_path = jnp.stack(
         [
             jnp.where(by_uav, before[0], 0.0),
@@ -129,16 +138,16 @@ def episode_facts(config: EnvConfig, state: State) -> dict[str, jnp.ndarray]:
     first_longer = detected & (tl.detection_s >= state.time - tl.detection_s)
 
     # A mission with no UGV platoon at all (never lost one) is over from the start: nothing can reach the victim.
-    lost_last = jnp.where(tl.last_lost >= 0, tl.lost_to[jnp.maximum(tl.last_lost, 0)], STUCK)
+    lost_last = jnp.where(last_lost >= 0, tl.lost_to[jnp.maximum(last_lost, 0)], STUCK)
     cause = jnp.where(
         ~jnp.any(ugv_left), lost_last, jnp.where(state.time >= state.scenario.t_max, TIME_LIMIT, STUCK)
     )
     return {
         "split_s": jnp.concatenate([busy_path, waiting[None]]),
         "detection_s": tl.detection_s,
-        "detector": tl.detector,
+        "detector": detector,
         "finisher": finisher,
-        "critical_platoon": jnp.where(first_longer, tl.detector, finisher),
+        "critical_platoon": jnp.where(first_longer, detector, finisher),
         "failure_cause": jnp.where(state.done & ~rescued, cause, NO_FAILURE).astype(jnp.int32),
         "lost_to": tl.lost_to,
     }

@@ -225,19 +225,22 @@ class Timeline:
             activity]``: phase 0 before the victim's building is known, 1 after; activity 0 MOVING
             (UAV flight, UGV drive), 1 SEARCHING (UAV facade sweep, UGV indoor search or approach).
         detection_s: ``f32[]`` mission time at which the victim's building became known (-1 before).
-        detector: ``i32[]`` slot of the platoon that located it, -1 before: a UAV sweeping the goal's
-            facade, or a UGV searching it that reached the victim (several at once: the lowest slot).
-        rescuer: ``i32[]`` slot of the UGV platoon that reached the victim (-1 before; lowest slot).
+        located_by: ``bool[P]`` the platoons whose search located it: UAVs sweeping the goal's facade
+            when they saw the victim, or UGVs searching the goal when they reached it.
+        reached_by: ``bool[P]`` the UGV platoons searching the goal when the victim was reached.
         lost_to: ``i32[P]`` why each platoon was lost (``NOT_LOST``, ``LOST_TO_BOMB`` ...).
-        last_lost: ``i32[]`` slot of the UGV platoon lost last (-1 while none is; lowest slot of a tick).
+        lost_s: ``f32[P]`` mission time at which each platoon was lost (-1 for one not lost).
+
+    The tick records who and when without reductions over the slots (they cost a kernel each on
+    the CPU); :func:`swarmjax.env.timeline.episode_facts` picks the slots once, at the end.
     """
 
     busy_s: jnp.ndarray
     detection_s: jnp.ndarray
-    detector: jnp.ndarray
-    rescuer: jnp.ndarray
+    located_by: jnp.ndarray
+    reached_by: jnp.ndarray
     lost_to: jnp.ndarray
-    last_lost: jnp.ndarray
+    lost_s: jnp.ndarray
 
 
 @struct.dataclass

@@ -10,6 +10,7 @@ several policies tested together (:func:`evaluate_entrants`): the simulator then
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any, Callable, Mapping, Sequence
 
@@ -20,10 +21,12 @@ import numpy as np
 from swarmjax._compile import cpu_tuned_jit
 from swarmjax.env.env import SwarmEnv
 from swarmjax.env.render import MAX_ORDERS, record_orders, trajectory
+from swarmjax.env.timeline import episode_facts
 from swarmjax.env.types import EnvParams, Observation
 from swarmjax.errors import SwarmjaxError
 from swarmjax.scenario.banks import ScenarioBank
 from swarmjax.scenario.generator import BankGenerator
+from swarmjax.study.critical_path import critical_path_summary
 
 Policy = Callable[[jax.Array, Observation], jnp.ndarray]
 METRICS = ("success_rate", "reward_mean", "survival_rate", "completion_time_s")
@@ -72,10 +75,11 @@ def play(
         record: ``(entrant, seed, episode)`` of episodes whose orders to record for a replay.
 
     Returns:
-        ``(outs, (orders, finals))``: one dict per entrant of ``[seeds, episodes]`` arrays
-        (``success``, ``reward``, ``survival``, ``time_s``, ``decisions``), and for the
-        recorded episodes their orders ``i32[R, MAX_ORDERS, 4]`` (:func:`record_orders`) and
-        final states (leading axis ``R``).
+        ``(outs, (orders, finals))``: one dict per entrant of ``[seeds, episodes, ...]`` arrays
+        (``success``, ``reward``, ``survival``, ``time_s``, ``decisions`` and the critical path of
+        :func:`~swarmjax.env.timeline.episode_facts`: ``split_s`` ``[seeds, episodes, 5]``,
+        ``failure_cause`` ...), and for the recorded episodes their orders
+        ``i32[R, MAX_ORDERS, 4]`` (:func:`record_orders`) and final states (leading axis ``R``).
     """
     split3 = jax.vmap(lambda k: jax.random.split(k, 3))
     per_episode = jax.vmap(lambda k: jax.random.split(k, episodes))
@@ -147,9 +151,10 @@ def play(
         "survival": jax.vmap(env.survival)(state),
         "time_s": state.time,
         "decisions": state.steps,
+        **jax.vmap(functools.partial(episode_facts, env.config))(state),
     }
     outs = [
-        {name: v[lo:hi].reshape(e.seeds, episodes) for name, v in out.items()}
+        {name: v[lo:hi].reshape(e.seeds, episodes, *v.shape[1:]) for name, v in out.items()}
         for e, lo, hi in zip(entrants, bounds[:-1], bounds[1:])
     ]
     return outs, (orders, pick(state))
@@ -177,7 +182,7 @@ def rollout(env: SwarmEnv, policy: Policy, bank: BankGenerator, key: jax.Array, 
     ``i mod S``, to the end.
 
     Returns a dict of per-episode arrays: ``success``, ``reward``, ``survival``, ``time_s``,
-    ``decisions``.
+    ``decisions`` and the critical path (:func:`play`).
     """
     entrant = Entrant(lambda _pp, k, obs: policy(k, obs), seeds=1, params_fn=params_fn)
     (out,), _ = play(env, bank, [entrant], [key[None]], episodes)
@@ -229,6 +234,8 @@ def evaluate_entrants(
         name: combine([{metric: v[s] for metric, v in out.items()} for s in range(entrant.seeds)], bank.num_scenarios)
         for (name, entrant), out in zip(entrants.items(), outs)
     }
+    for name, out in zip(entrants, outs):
+        results[name]["critical_path"] = critical_path_summary(out, env.config)
     for r, (name, (_seed, episode)) in enumerate(replay.items()):
         final = jax.tree.map(lambda x: x[r], finals)
         scenario = bank.get(episode % bank.num_scenarios)
@@ -294,7 +301,8 @@ def evaluate(
         ``episodes`` (total), ``success_rate``, ``reward_mean``, ``survival_rate``,
         ``completion_time_s`` (mean over successful episodes, ``None`` if none), ``ci95``
         (per metric ``[low, high]`` over seeds), ``seeds``, ``per_seed`` (the metrics of each
-        seed) and ``decisions_mean`` (decisions per episode).
+        seed), ``decisions_mean`` (decisions per episode) and ``critical_path``
+        (:func:`~swarmjax.study.critical_path.critical_path_summary`).
     """
     if episodes < 1 or seeds < 1:
         raise SwarmjaxError(f"evaluate needs at least one episode and one seed, got {episodes} and {seeds}")

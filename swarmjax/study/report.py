@@ -14,6 +14,7 @@ from swarmjax.env.types import TALENT_NAMES
 from swarmjax.figures import panels, save_png
 from swarmjax.io import write_json, write_text
 from swarmjax.study import paper
+from swarmjax.study.critical_path import critical_path_markdown, plot_critical_path
 from swarmjax.study.evaluate import paired_difference
 
 #: Test metrics drawn in the results figure (paper Fig. 9): key, label.
@@ -287,6 +288,9 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     replays = results["evaluate"].get("replays", {})
     figures.update({f"replay_{k}": replays[k] for k in ("codesign", "fixed") if k in replays})
 
+    paths = _critical_paths(ev)
+    if paths:
+        figures["critical_path"] = save_png(plot_critical_path(paths), root / "fig_critical_path.png", dpi=120)
     figures["sensitivity"] = "sensitivity/fig_sensitivity.png"
     stages = ("pareto", "sensitivity", "train_codesign", "train_fixed", "finalize", "evaluate")
     timings = {k: float(results[k]["seconds"]) for k in stages}
@@ -328,6 +332,14 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     write_json(root / "report.json", report)
     write_text(root / "report.md", _markdown(report, results))
     return {"report": str(root / "report.json"), "figures": figures}
+
+
+def _critical_paths(evaluations: dict[str, dict]) -> dict[str, dict]:
+    """The trained policies' and the greedy commander's ``critical_path`` (none from an evaluation
+    stage kept from a run without it)."""
+    return {
+        k: evaluations[k]["critical_path"] for k in ("codesign", "fixed", "greedy") if "critical_path" in evaluations[k]
+    }
 
 
 def _training_totals(run: Path) -> dict[str, int]:
@@ -383,6 +395,8 @@ def _markdown(r: dict, results: dict) -> str:
             "![success per test scenario](fig_test_scenarios.png)",
             "",
         ]
+    if "critical_path" in r["figures"]:
+        lines += critical_path_markdown(_critical_paths(ev), r["figures"]["critical_path"])
     sens, sel = r["sensitivity"], r["fixed"]["selection"]
     lo, hi = sens["ci95"]
     lines += [

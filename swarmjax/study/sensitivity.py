@@ -30,6 +30,7 @@ from swarmjax.env.env import SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, TALENT_RANGE
 from swarmjax.errors import SwarmjaxError
 from swarmjax.scenario.generator import BankGenerator
+from swarmjax.study.critical_path import critical_path_summary
 from swarmjax.study.evaluate import Entrant, interval95, play
 
 
@@ -90,7 +91,8 @@ def greedy_outcomes(
     env: SwarmEnv, bank: BankGenerator, talents, key: jax.Array, episodes: int
 ) -> dict[str, np.ndarray]:
     """The greedy commander flying each of the ``M`` talent points, all on the same ``episodes``
-    episodes (paired), in one program: ``success bool[M, episodes]`` and ``reward f32[M, episodes]``."""
+    episodes (paired), in one program: ``success bool[M, episodes]``, ``reward f32[M, episodes]`` and
+    the rest of :func:`~swarmjax.study.evaluate.play`'s per-episode arrays (the critical path's too)."""
     talents = jnp.asarray(talents, jnp.float32)
     same_episodes = jnp.broadcast_to(key, (talents.shape[0],) + key.shape)
 
@@ -100,7 +102,8 @@ def greedy_outcomes(
         return play(env, bank, [entrant], [keys], episodes)
 
     (out,), _ = run(talents, same_episodes)
-    return {"success": np.asarray(out["success"], bool), "reward": np.asarray(out["reward"], np.float64)}
+    out = {name: np.asarray(v) for name, v in out.items()}
+    return {**out, "success": out["success"].astype(bool), "reward": out["reward"].astype(np.float64)}
 
 
 def _point(talents: np.ndarray, success: np.ndarray, reward: np.ndarray) -> dict[str, Any]:
@@ -125,7 +128,8 @@ def talent_sensitivity(env: SwarmEnv, bank: BankGenerator, model, cfg: Sensitivi
     """The sensitivity map (module doc) as a JSON-able dict: ``range_15km_minus_5km`` with its
     ``ci95`` (paired over episodes, pooled along the curve), ``along_5km_curve`` and
     ``at_long_range`` (per point: talents, success, Wilson ``ci95``), ``surface``, and the spread
-    of success along the curve."""
+    of success along the curve; every point also carries its ``critical_path``
+    (:func:`~swarmjax.study.critical_path.critical_path_summary`)."""
     from swarmjax.design.pareto import decode
 
     curve, _ = iso_range_points(model, cfg.range_m, cfg.curve_points)
@@ -141,7 +145,7 @@ def talent_sensitivity(env: SwarmEnv, bank: BankGenerator, model, cfg: Sensitivi
     gain = (success[n : 2 * n].astype(np.float64) - success[:n].astype(np.float64)).reshape(-1)
     along = [_point(*row) for row in zip(curve, success[:n], reward[:n])]
     rates = [p["success"] for p in along]
-    return {
+    sensitivity = {
         "range_m": cfg.range_m,
         "long_range_m": cfg.long_range_m,
         "episodes": cfg.episodes,
@@ -155,6 +159,10 @@ def talent_sensitivity(env: SwarmEnv, bank: BankGenerator, model, cfg: Sensitivi
             for row, y in zip(zip(surface, success[2 * n :], reward[2 * n :]), square)
         ],
     }
+    flown = [p for group in ("along_5km_curve", "at_long_range", "surface") for p in sensitivity[group]]
+    for m, p in enumerate(flown):  # the groups hold the points in the order they were flown
+        p["critical_path"] = critical_path_summary({name: v[m] for name, v in out.items()}, env.config)
+    return sensitivity
 
 
 def select_fixed_design(sensitivity: dict[str, Any]) -> dict[str, Any]:
