@@ -279,7 +279,7 @@ def mission_rows(result: dict) -> list[str]:
     for r in result["missions"]:
         lo, hi = r["spread_ci95"]
         glo, ghi = r["range_gain_ci95"]
-        critical = (r.get("critical_path") or {}).get("success_split_s")
+        critical = ((r.get("critical_path") or {}).get("successful") or {}).get("split_s")
         rows.append(
             f"| `{r['mission']}` | {r['axis']} | {r['summary']} | {r['greedy_success_5km']:.3f} "
             f"| {r['spread']:.3f} [{lo:.3f}, {hi:.3f}] | {r['range_gain']:+.3f} [{glo:+.3f}, {ghi:+.3f}] "

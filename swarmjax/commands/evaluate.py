@@ -1,6 +1,8 @@
 """``swarmjax evaluate (RUN | --policy random|greedy)``: success, reward, survival, completion time.
 
-Prints a short table, or with ``--json`` one JSON object with the SPEC section 7 keys. A RUN is
+Prints a short table, or with ``--json`` one JSON object with the SPEC section 7 keys and the
+``critical_path`` (how the mission time splits, successes and failures apart, and why the
+failures failed: :func:`swarmjax.study.critical_path.critical_path_summary`). A RUN is
 tested as in the paper's testing phase: deterministic actions and talents, every training seed,
 95 % intervals from a bootstrap over the seeds, the bank's scenarios and their episodes.
 ``--talents S,C,R`` flies a baseline commander with that design instead of the environment's
@@ -143,4 +145,11 @@ def _evaluate(args: argparse.Namespace) -> int:
             (lo, hi), (seeds_lo, seeds_hi) = result["ci95"][name], result["ci95_seeds"][name]
             sys.stdout.write(f"  {name:18s} {fmt(result[name]):>9s}  95% CI [{fmt(lo)}, {fmt(hi)}]  "
                              f"seeds [{fmt(seeds_lo)}, {fmt(seeds_hi)}]\n")
+        path = result["critical_path"]
+        for group in ("successful", "failed"):
+            split = path[group]["split_s"] or {}
+            parts = ", ".join(f"{part} {seconds:.1f}" for part, seconds in split.items())
+            sys.stdout.write(f"  critical path, {group} ({path[group]['episodes']}): {parts or 'none'} s\n")
+        causes = ", ".join(f"{cause} {c['count']}" for cause, c in path["failure_causes"].items() if c["count"])
+        sys.stdout.write(f"  failure causes: {causes or 'none'}\n")
     return 0

@@ -10,7 +10,8 @@ Two numbers per mission say whether co-design has anything to find:
 * ``range_gain``: success at 15 km minus 5 km, search and cruise held.
 
 Each comes with the stratified bootstrap interval of the sensitivity stage (over the paired
-episodes and the training scenarios), and each mission with its critical-path split. The rule
+episodes and the training scenarios), and each mission with its critical-path split pooled along
+the 5 km curve. The rule
 that names the mission where the body matters most (:func:`most_body_sensitive`) is fixed here,
 before any training on it.
 """
@@ -40,7 +41,7 @@ def _row(mission: Mission, sensitivity: dict[str, Any]) -> dict[str, Any]:
         "spread_ci95": sensitivity["along_5km_spread_ci95"],
         "range_gain": sensitivity["range_15km_minus_5km"],
         "range_gain_ci95": sensitivity["ci95"],
-        "critical_path": sensitivity.get("critical_path"),
+        "critical_path": sensitivity["critical_path_5km"],
     }
 
 

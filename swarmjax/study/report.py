@@ -15,6 +15,7 @@ from swarmjax.errors import SwarmjaxError
 from swarmjax.figures import panels, save_png
 from swarmjax.io import write_json, write_text
 from swarmjax.study import paper
+from swarmjax.study.critical_path import critical_path_markdown, plot_critical_path
 from swarmjax.study.evaluate import paired_difference
 from swarmjax.study.intervals import StratifiedBootstrap, read_outcomes
 
@@ -345,6 +346,9 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     replays = results["evaluate"].get("replays", {})
     figures.update({f"replay_{k}": replays[k] for k in ("codesign", "fixed") if k in replays})
 
+    paths = _critical_paths(ev)
+    if paths:
+        figures["critical_path"] = save_png(plot_critical_path(paths), root / "fig_critical_path.png", dpi=120)
     figures["sensitivity"] = "sensitivity/fig_sensitivity.png"
     stages = ("pareto", "sensitivity", "train_codesign", "train_fixed", "finalize", "evaluate")
     timings = {k: float(results[k]["seconds"]) for k in stages}
@@ -380,6 +384,14 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     write_json(root / "report.json", report)
     write_text(root / "report.md", _markdown(report, results))
     return {"report": str(root / "report.json"), "figures": figures}
+
+
+def _critical_paths(evaluations: dict[str, dict]) -> dict[str, dict]:
+    """The trained policies' and the greedy commander's ``critical_path`` (none from an evaluation
+    stage kept from a run without it)."""
+    return {
+        k: evaluations[k]["critical_path"] for k in ("codesign", "fixed", "greedy") if "critical_path" in evaluations[k]
+    }
 
 
 def _training_totals(run: Path) -> dict[str, int]:
@@ -434,6 +446,8 @@ def _markdown(r: dict, results: dict) -> str:
         "![success per test scenario](fig_test_scenarios.png)",
         "",
     ]
+    if "critical_path" in r["figures"]:
+        lines += critical_path_markdown(_critical_paths(ev), r["figures"]["critical_path"])
     sens, sel = r["sensitivity"], r["fixed"]["selection"]
     lo, hi = sens["ci95"]
     spread_lo, spread_hi = sens["along_5km_spread_ci95"]

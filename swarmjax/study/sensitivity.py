@@ -34,6 +34,7 @@ from swarmjax.env.env import SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, TALENT_RANGE
 from swarmjax.errors import SwarmjaxError
 from swarmjax.scenario.generator import BankGenerator
+from swarmjax.study.critical_path import critical_path_summary
 from swarmjax.study.evaluate import Entrant, play
 from swarmjax.study.intervals import StratifiedBootstrap
 
@@ -95,7 +96,8 @@ def greedy_outcomes(
     env: SwarmEnv, bank: BankGenerator, talents, key: jax.Array, episodes: int
 ) -> dict[str, np.ndarray]:
     """The greedy commander flying each of the ``M`` talent points, all on the same ``episodes``
-    episodes (paired), in one program: ``success bool[M, episodes]`` and ``reward f32[M, episodes]``."""
+    episodes (paired), in one program: ``success bool[M, episodes]``, ``reward f32[M, episodes]`` and
+    the rest of :func:`~swarmjax.study.evaluate.play`'s per-episode arrays (the critical path's too)."""
     talents = jnp.asarray(talents, jnp.float32)
     same_episodes = jnp.broadcast_to(key, (talents.shape[0],) + key.shape)
 
@@ -105,7 +107,8 @@ def greedy_outcomes(
         return play(env, bank, [entrant], [keys], episodes)
 
     (out,), _ = run(talents, same_episodes)
-    return {"success": np.asarray(out["success"], bool), "reward": np.asarray(out["reward"], np.float64)}
+    out = {name: np.asarray(v) for name, v in out.items()}
+    return {**out, "success": out["success"].astype(bool), "reward": out["reward"].astype(np.float64)}
 
 
 def _point(talents: np.ndarray, success: np.ndarray, reward: np.ndarray, bootstrap: StratifiedBootstrap) -> dict:
@@ -130,7 +133,9 @@ def talent_sensitivity(
     ``outcomes``, per set of points (``along_5km_curve``, ``at_long_range``, ``surface``, ``P``
     points each): ``talents f32[P, 3]``, ``success bool[P, E]``, ``reward f64[P, E]``, and the
     ``scenario`` and ``seed`` of each episode ``i64[E]`` (one key for all: seed 0); the surface's
-    decoder inputs ``y f32[P, 2]`` too. The summary's intervals come from these alone.
+    decoder inputs ``y f32[P, 2]`` too. The summary's intervals come from these alone. Every point
+    of the summary also carries its ``critical_path``, and ``critical_path_5km`` pools the 5 km
+    curve's points (:func:`~swarmjax.study.critical_path.critical_path_summary`).
     """
     from swarmjax.design.pareto import decode
 
@@ -170,6 +175,10 @@ def talent_sensitivity(
         "at_long_range": points["at_long_range"],
         "surface": [{**point, "y": list(map(float, y))} for point, y in zip(points["surface"], square)],
     }
+    flown = [p for group in sets for p in summary[group]]
+    for m, p in enumerate(flown):  # the groups hold the points in the order they were flown
+        p["critical_path"] = critical_path_summary({name: v[m] for name, v in out.items()}, env.config)
+    summary["critical_path_5km"] = critical_path_summary({name: v[: len(curve)] for name, v in out.items()}, env.config)
     return summary, outcomes
 
 
