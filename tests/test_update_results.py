@@ -138,7 +138,8 @@ def test_every_benchmark_has_its_summary(result, summary):
 def test_a_mission_map_is_a_second_table_and_the_bench_page_is_left_as_it_was(tmp_path):
     row = {"mission": "sourced/uav1", "axis": "UAV platoons", "summary": "1 UAV platoon for 10 suspects",
            "greedy_success_5km": 0.71, "spread": 0.083, "spread_ci95": [0.041, 0.12], "range_gain": 0.0,
-           "range_gain_ci95": [0.0, 0.0], "critical_path": {"successful": {"split_s": {"uav_sweep": 41.0, "ugv_drive": 88.0}}}}
+           "range_gain_ci95": [0.0, 0.0],
+           "critical_path": {"successful": {"split_s": {"uav_sweep": 41.0, "ugv_drive": 88.0}}}}
     folder = tmp_path / "missions"
     folder.mkdir()
     (folder / "missions.json").write_text(json.dumps({
