@@ -191,5 +191,8 @@ def test_outcomes_that_are_all_the_same_keep_the_rule_of_threes_width():
     zeros = np.zeros((5, 100))
     assert boot.difference_interval(zeros, zeros, bounds=(-1.0, 1.0)) == pytest.approx([-0.03, 0.03])
     assert boot.spread_interval(np.ones((5, 100)), bounds=(0.0, 1.0)) == pytest.approx([0.0, 0.03])
+    agreeing = np.broadcast_to((np.arange(100) % 4 == 0).astype(float), (5, 100))  # same outcome per episode
+    assert boot.spread_interval(agreeing, bounds=(0.0, 1.0)) == pytest.approx([0.0, 0.03])
+    assert boot.spread_interval(agreeing) == [0.0, 0.0]
     mixed = (np.arange(100) % 3 == 0).astype(float)
     assert boot.interval(mixed, bounds=(0.0, 1.0)) == boot.interval(mixed)  # outcomes that differ: unchanged

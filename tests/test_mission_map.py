@@ -5,7 +5,8 @@ import json
 import pytest
 
 from swarmjax.cli import main
-from swarmjax.study.mission_map import body_matters, most_body_sensitive, plot_mission_map
+from swarmjax.study.intervals import read_outcomes
+from swarmjax.study.mission_map import body_matters, most_body_sensitive, outcomes_file, plot_mission_map
 
 
 def row(name, spread, spread_ci, gain=0.0, gain_ci=(0.0, 0.0)):
@@ -34,6 +35,8 @@ def test_one_member_through_the_command_line(tmp_path, capsys):
     assert result["most_sensitive"] == "sourced/t300"
     assert json.loads((out / "missions.json").read_text()) == result
     assert (out / "fig_missions.png").stat().st_size > 0
+    kept = read_outcomes(out / outcomes_file("sourced/t300"))
+    assert kept["along_5km_curve"]["success"].shape == (2, 4)
 
 
 @pytest.mark.parametrize("bad", [["--mission", "rebuilt"], ["--episodes", "1"]])

@@ -3,7 +3,8 @@
 For each mission of the family around ``sourced`` (:func:`swarmjax.scenario.missions.mission_family`),
 the greedy commander's spread of success along the 5 km Pareto curve and its range gain (15 km minus
 5 km), each with its interval, and the critical-path split (:mod:`swarmjax.study.mission_map`).
-Writes ``missions.json`` and ``fig_missions.png``; prints a table, or with ``--json`` the whole result.
+Writes ``missions.json``, each mission's per-episode ``outcomes/*.npz`` and ``fig_missions.png``;
+prints a table, or with ``--json`` the whole result.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def _run(args: argparse.Namespace) -> int:
     from swarmjax.study.sensitivity import SensitivityConfig
 
     cfg = SensitivityConfig(episodes=args.episodes, curve_points=args.points, grid=args.grid)
-    check_output_dir(args.out, ("missions.json", "fig_missions.png"))
+    check_output_dir(args.out, ("missions.json", "fig_missions.png"), ("outcomes",))
     family = mission_family()
     if args.missions:
         unknown = sorted(set(args.missions) - {m.name for m in family})
@@ -55,10 +56,10 @@ def _run(args: argparse.Namespace) -> int:
         if args.json:
             progress_line(f"{row['mission']}: spread {row['spread']:.3f}, range gain {row['range_gain']:+.3f}")
 
-    result = mission_map(args.map, cfg, family, progress=progress)
+    result, outcomes = mission_map(args.map, cfg, family, progress=progress)
     bar.close()
     result["command"] = args.command_line
-    write_mission_map(args.out, result)
+    write_mission_map(args.out, result, outcomes)
     if args.json:
         json.dump(result, sys.stdout, indent=2)
         sys.stdout.write("\n")

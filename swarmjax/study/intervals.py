@@ -168,14 +168,15 @@ class StratifiedBootstrap:
     def spread_interval(self, points, bounds=None) -> list[float | None]:
         """95 % interval of the largest minus the smallest mean among ``points`` ``f[P, N]`` (talent
         points on the same episodes), the whole max-min taken in each resample; ``bounds``, the range
-        one outcome can take, widens it where every outcome of every point is the same (no spread
-        is then seen, and the points' rates may still differ by the rule of three's margin)."""
+        one outcome can take, widens it where the points agree on every episode (no resample can
+        then show a spread, and the points' rates may still differ by the rule of three's margin)."""
+        points = np.asarray(points, np.float64)
         means = self.means(points)
         found = percentile_interval(means.max(axis=1) - means.min(axis=1))
-        if bounds is None or found[0] != found[1] or np.ptp(np.asarray(points, np.float64)) > 0:
+        if bounds is None or found[0] != found[1] or np.ptp(points, axis=0).any():
             return found
-        low, high = rule_of_three([0.0, 0.0], points, (0.0, bounds[1] - bounds[0]), episodes=self.episodes)
-        return [0.0, high - low]
+        agree = np.zeros(self.episodes)  # the paired differences between any two points: all 0
+        return [0.0, rule_of_three([0.0, 0.0], agree, (0.0, bounds[1] - bounds[0]))[1]]
 
 
 def rule_of_three(found: list[float | None], outcomes, bounds, episodes: int | None = None) -> list[float | None]:

@@ -62,18 +62,22 @@ def mission_map(
     missions: Sequence[Mission] | None = None,
     model_path=None,
     progress=None,
-) -> dict[str, Any]:
-    """The map of missions as a JSON-able dict: ``missions`` (one row each: ``spread``,
-    ``range_gain``, their ``*_ci95``, ``greedy_success_5km``, ``critical_path``), ``most_sensitive``
-    and ``where_the_body_matters`` (the missions with a spread or range gain of at least 0.05 whose
-    interval lies above 0).
+) -> tuple[dict[str, Any], dict[str, dict]]:
+    """The map of missions: ``(result, outcomes)``.
+
+    ``result`` (JSON): ``missions`` (one row each: ``spread``, ``range_gain``, their ``*_ci95``,
+    ``greedy_success_5km``, ``critical_path``), ``most_sensitive`` and ``where_the_body_matters``
+    (the missions with a spread or range gain of at least 0.05 whose interval lies above 0).
+    ``outcomes``: per mission name, its sensitivity stage's per-episode outcomes (the intervals'
+    source, :func:`~swarmjax.study.sensitivity.talent_sensitivity`).
 
     Args:
         progress: called with each finished row (a progress bar's update).
     """
-    rows = []
+    rows, outcomes = [], {}
     for mission in mission_family() if missions is None else missions:
-        rows.append(_row(mission, map_sensitivity(map_spec, cfg, model_path, mission=mission)[0]))
+        summary, outcomes[mission.name] = map_sensitivity(map_spec, cfg, model_path, mission=mission)
+        rows.append(_row(mission, summary))
         if progress is not None:
             progress(rows[-1])
     return {
@@ -85,7 +89,7 @@ def mission_map(
         "missions": rows,
         "most_sensitive": most_body_sensitive(rows),
         "where_the_body_matters": [r["mission"] for r in rows if body_matters(r)],
-    }
+    }, outcomes
 
 
 def plot_mission_map(result: dict[str, Any], ax=None):
@@ -113,13 +117,23 @@ def plot_mission_map(result: dict[str, Any], ax=None):
     return fig
 
 
-def write_mission_map(folder, result: dict[str, Any]) -> dict[str, str]:
-    """``missions.json`` and ``fig_missions.png`` in ``folder``; returns their paths."""
+def outcomes_file(mission: str) -> str:
+    """Where in a map's folder a mission's per-episode outcomes go (``sourced/uav1`` ->
+    ``outcomes/sourced__uav1.npz``)."""
+    return f"outcomes/{mission.replace('/', '__')}.npz"
+
+
+def write_mission_map(folder, result: dict[str, Any], outcomes: dict[str, dict]) -> dict[str, str]:
+    """``missions.json``, each mission's ``outcomes/*.npz`` (:func:`outcomes_file`, as the
+    sensitivity stage writes its own) and ``fig_missions.png`` in ``folder``; returns their paths."""
     from swarmjax.figures import save_png
     from swarmjax.io import write_json
+    from swarmjax.study.intervals import write_outcomes
 
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "outcomes").mkdir(parents=True, exist_ok=True)
+    for name, kept in outcomes.items():
+        write_outcomes(folder / outcomes_file(name), kept)
     write_json(folder / "missions.json", result)
     save_png(plot_mission_map(result), folder / "fig_missions.png", dpi=120)
     return {"json": str(folder / "missions.json"), "figure": str(folder / "fig_missions.png")}
