@@ -294,7 +294,8 @@ def missions_section(result: dict) -> str:
     summary = (
         f"The body matters (a number >= 0.05 with its interval above 0) on: {matters}. Largest spread: "
         f"`{result['most_sensitive']}`. Command: `{result.get('command', 'swarmjax missions')}`; "
-        f"{result['episodes']} episodes per point; machine: {result.get('machine', 'n/a')}."
+        f"{result['episodes']} episodes per point; {_duration(result.get('elapsed_s'))} on "
+        f"{result.get('device', {}).get('summary', 'n/a')}."
     )
     figure = "![the map of missions](img/missions.png)"
     return "\n".join([MISSIONS_INTRO, "", MISSIONS_HEADER, rule, *mission_rows(result), "", summary, "", figure, ""])

@@ -30,8 +30,11 @@ def register(sub) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import time
+
     from tqdm.auto import tqdm
 
+    from swarmjax.bench.common import device_info
     from swarmjax.cli import progress_line
     from swarmjax.io import check_output_dir
     from swarmjax.errors import SwarmjaxError
@@ -56,9 +59,10 @@ def _run(args: argparse.Namespace) -> int:
         if args.json:
             progress_line(f"{row['mission']}: spread {row['spread']:.3f}, range gain {row['range_gain']:+.3f}")
 
+    started = time.perf_counter()
     result, outcomes = mission_map(args.map, cfg, family, progress=progress)
     bar.close()
-    result["command"] = args.command_line
+    result |= {"command": args.command_line, "device": device_info(), "elapsed_s": time.perf_counter() - started}
     write_mission_map(args.out, result, outcomes)
     if args.json:
         json.dump(result, sys.stdout, indent=2)
