@@ -16,7 +16,7 @@ from swarmjax.env.render import Trajectory, animate, plot_replay
 from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.plot import plot_map
 from swarmjax.maps.procedural import procedural_city
-from swarmjax.study import ablations, critical_path, nested_report, report, sensitivity
+from swarmjax.study import ablations, critical_path, mission_map, nested_report, report, sensitivity
 from swarmjax.study.drawing import plot_quadcopters
 from swarmjax.train.curves import plot_curves
 
@@ -92,7 +92,15 @@ def _plots(city, front):
         "plot_ablations": (ablations.plot_ablations, ({"base": evaluations["codesign"]},), 1),
         "plot_sensitivity": (sensitivity.plot_sensitivity, (_sensitivity(talents),), 1),
         "plot_critical_path": (critical_path.plot_critical_path, (_critical_paths(),), 2),
+        "plot_mission_map": (mission_map.plot_mission_map,
+                             ({"missions": [_mission_row("a", None), _mission_row("b", 0.0)]},), 1),
     }  # fmt: skip
+
+
+def _mission_row(name, low):
+    """A row of the map of missions; ``low`` ``None`` for an interval that could not be formed."""
+    return {"mission": name, "spread": 0.02, "spread_ci95": [low, 0.05], "range_gain": 0.0,
+            "range_gain_ci95": [0.0, 0.0]}  # fmt: skip
 
 
 def _critical_paths():
