@@ -165,12 +165,13 @@ def test_the_kept_outcomes_give_back_the_intervals(study):
     assert codesign["success"].shape == (cfg.seeds * cfg.episodes,)
     np.testing.assert_array_equal(codesign["scenario"], fixed["scenario"])
     bootstrap = StratifiedBootstrap(codesign["scenario"], codesign["seed"])
-    assert report["comparison"]["ci95"] == bootstrap.difference_interval(codesign["success"], fixed["success"])
-    assert report["codesign"]["ci95"]["success_rate"] == bootstrap.interval(codesign["success"])
+    difference = bootstrap.difference_interval(codesign["success"], fixed["success"], bounds=(-1.0, 1.0))
+    assert report["comparison"]["ci95"] == difference
+    assert report["codesign"]["ci95"]["success_rate"] == bootstrap.interval(codesign["success"], bounds=(0.0, 1.0))
     assert report["codesign"]["success_rate"] == codesign["success"].mean()
     curve = read_outcomes(out / "sensitivity" / "outcomes.npz")["along_5km_curve"]
     assert curve["success"].shape == (cfg.sensitivity_points, cfg.sensitivity_episodes)
-    spread = StratifiedBootstrap(curve["scenario"], curve["seed"]).spread_interval(curve["success"])
+    spread = StratifiedBootstrap(curve["scenario"], curve["seed"]).spread_interval(curve["success"], bounds=(0.0, 1.0))
     assert report["sensitivity"]["along_5km_spread_ci95"] == spread
 
 
