@@ -49,6 +49,22 @@ mission a trained landscape is checked on next. The missions' calibration was co
 before any episode ran on them."""
 
 
+LANDSCAPE_INTRO = """## Trained design landscape and the talent head against its oracle
+
+What it compares, fixed before any training on it: `swarmjax landscape --preset quick --grid 4
+--seeds 2` trains every point of a 4 x 4 lattice of the decoder square and the 5 points along the 5
+km curve as a fixed design with the quick study's budget (262,144 decisions per seed), 2 seeds each,
+on the mission the map of missions picked by its rule fixed in code (`most_body_sensitive`, the
+largest greedy spread: `sourced/uav1`) and on the default mission. The oracle and the best 5 km
+point are picked on 250 training-scenario episodes per seed, then scored on 250 test episodes per
+seed with the co-design study's test keys. *Headroom* is the oracle's test success minus the best
+5 km point's (paired over seeds, scenarios and episodes); it exists where it is at least 0.05 with
+its 95 % interval above 0. Where it exists, the talent head passes if co-design's *regret* (oracle
+minus co-design, paired over the common seeds) is at most 0.02 and co-design minus the study's
+fixed design (5 seeds, 250 test episodes each, `swarmjax codesign --preset quick --seeds 5
+--landscape DIR`) has its 95 % interval above 0. Where it does not exist, the landscape cannot test
+the talent head, and the result says so."""
+
 def _pct(value: float | None) -> str:
     return "n/a" if value is None else f"{100 * value:.1f} %"
 

@@ -17,7 +17,10 @@ from typing import Sequence
 
 from swarmjax.errors import SwarmjaxError
 
-COMMANDS = ("map", "pareto", "sensitivity", "missions", "train", "evaluate", "finalize", "codesign", "nested", "bench")
+COMMANDS = (
+    "map", "pareto", "sensitivity", "missions", "train", "evaluate", "finalize", "codesign", "nested", "landscape",
+    "bench",
+)  # fmt: skip
 
 
 class _Parser(argparse.ArgumentParser):

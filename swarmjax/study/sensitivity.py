@@ -92,6 +92,18 @@ def iso_range_points(model, range_m: float, points: int, grid: int = 201) -> tup
     return talents[picked], y[picked]
 
 
+def design_points(model, *, grid: int, curve_points: int, range_m: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The talent points ``(talents f32[P, 3], y f32[P, 2])`` of the design space that the
+    sensitivity map flies greedily and the trained landscape (:mod:`swarmjax.study.landscape`)
+    trains: ``along_5km_curve`` (:func:`iso_range_points` of ``range_m``) and ``surface`` (a
+    ``grid x grid`` lattice of the decoder's square, corners included, decoded onto the Pareto
+    surface; :func:`~swarmjax.design.pareto.decodable_grid`)."""
+    from swarmjax.design.pareto import decodable_grid
+
+    square, surface = decodable_grid(model, grid)
+    return {"along_5km_curve": iso_range_points(model, range_m, curve_points), "surface": (surface, square)}
+
+
 def greedy_outcomes(
     env: SwarmEnv, bank: BankGenerator, talents, key: jax.Array, episodes: int
 ) -> dict[str, np.ndarray]:
@@ -137,14 +149,10 @@ def talent_sensitivity(
     of the summary also carries its ``critical_path``, and ``critical_path_5km`` pools the 5 km
     curve's points (:func:`~swarmjax.study.critical_path.critical_path_summary`).
     """
-    from swarmjax.design.pareto import decode
-
-    curve, _ = iso_range_points(model, cfg.range_m, cfg.curve_points)
+    points = design_points(model, grid=cfg.grid, curve_points=cfg.curve_points, range_m=cfg.range_m)
+    (curve, _), (surface, square) = points["along_5km_curve"], points["surface"]
     far = curve.copy()
     far[:, TALENT_RANGE] = cfg.long_range_m
-    axis = np.linspace(0.0, 1.0, cfg.grid, dtype=np.float32)
-    square = np.stack(np.meshgrid(axis, axis, indexing="ij"), axis=-1).reshape(-1, 2)
-    surface = np.asarray(jax.jit(decode)(model, square))
     sets = {"along_5km_curve": curve, "at_long_range": far, "surface": surface}
     out = greedy_outcomes(env, bank, np.concatenate(list(sets.values())), jax.random.key(cfg.seed), cfg.episodes)
     cuts = np.cumsum([len(talents) for talents in sets.values()])[:-1]

@@ -155,10 +155,12 @@ def over_seeds(fn: Callable[[TrainState], Any]) -> Callable[[TrainState], Any]:
 class Compiled:
     """The jitted init and chunk of a multi-seed run (sharded over several devices).
 
-    ``init(keys, design, codesign)`` is vmapped over the seeds' keys; ``chunk`` runs the seeds as
-    :func:`over_seeds` says. With a decoder the mode is an input of the programs (``codesign``,
-    see :mod:`swarmjax.train.ppo`), so one ``Compiled`` trains both; without one it trains fixed
-    designs only (``codesign`` is ``None``). :meth:`start` fills these in.
+    ``init(keys, designs, codesign)`` is vmapped over the seeds' keys and designs (``f32[seeds, 3]``:
+    every seed may fly its own fixed design, so one program trains a population of designs as its
+    lanes); ``chunk`` runs the seeds as :func:`over_seeds` says. With a decoder the mode is an
+    input of the programs (``codesign``, see :mod:`swarmjax.train.ppo`), so one ``Compiled`` trains
+    both; without one it trains fixed designs only (``codesign`` is ``None``). :meth:`start` fills
+    these in.
 
     Args:
         config: training config.
@@ -174,7 +176,7 @@ class Compiled:
         check_split(config, devices)
         self.seeds = seeds
         self.decodes = decode is not None
-        seeded = functools.partial(jax.vmap, in_axes=(0, None, None))
+        seeded = functools.partial(jax.vmap, in_axes=(0, 0, None))
         if devices == 1:
             self.trainer = make_trainer(config, env, decode=decode)
             self.init = cpu_tuned_jit(seeded(self.trainer.init), RUN_ONCE)
@@ -195,23 +197,37 @@ class Compiled:
         chunk_fn = over_seeds(lambda s: self.trainer.update_chunk(s, chunk))
         self.chunk = cpu_tuned_jit(shard(chunk_fn, in_specs=(spec,), out_specs=(spec, replicated)))
 
-    def keys(self, seed: int) -> jax.Array:
-        return jax.random.split(jax.random.PRNGKey(seed), self.seeds)
+    def keys(self, seed: int, seed_of_lane: Any = None) -> jax.Array:
+        """The seeds' keys ``split(PRNGKey(seed), n)``; with ``seed_of_lane``, lane ``i`` gets seed
+        ``seed_of_lane[i]``'s key (``split`` is prefix-consistent, so seed ``k`` of a population is
+        seed ``k`` of a run of that design alone)."""
+        if seed_of_lane is None:
+            return jax.random.split(jax.random.PRNGKey(seed), self.seeds)
+        index = np.asarray(seed_of_lane, np.int64)
+        if index.shape != (self.seeds,) or index.min() < 0:
+            raise SwarmjaxError(f"seed_of_lane must hold a seed >= 0 for each of the {self.seeds} lanes")
+        return jax.random.split(jax.random.PRNGKey(seed), int(index.max()) + 1)[index]
 
-    def _init_args(self, seed: int, codesign: bool, design: Any) -> tuple:
+    def _init_args(self, seed: int, codesign: bool, design: Any, seed_of_lane: Any) -> tuple:
         if codesign and not self.decodes:
             raise SwarmjaxError("co-design training needs the Pareto decoder (`decode`)")
         if not codesign and design is None:
             raise SwarmjaxError("fixed-design training needs the design's talents (`fixed_talents`)")
         design = jnp.zeros(3) if design is None else jnp.asarray(design, jnp.float32)
-        return self.keys(seed), design, jnp.asarray(codesign) if self.decodes else None
+        if design.shape not in ((3,), (self.seeds, 3)):
+            raise SwarmjaxError(
+                f"fixed talents must be f32[3] or f32[{self.seeds}, 3] (one per seed), got {design.shape}"
+            )
+        designs = jnp.broadcast_to(design, (self.seeds, 3))
+        return self.keys(seed, seed_of_lane), designs, jnp.asarray(codesign) if self.decodes else None
 
-    def start(self, seed: int, *, codesign: bool, design: Any = None) -> TrainState:
-        """Fresh states of the seeds of base ``seed``; ``design`` (``f32[3]``) is what fixed mode flies."""
-        return self.init(*self._init_args(seed, codesign, design))
+    def start(self, seed: int, *, codesign: bool, design: Any = None, seed_of_lane: Any = None) -> TrainState:
+        """Fresh states of the seeds of base ``seed``; ``design`` (``f32[3]``, or ``f32[seeds, 3]``
+        one per seed) is what fixed mode flies; ``seed_of_lane`` as in :meth:`keys`."""
+        return self.init(*self._init_args(seed, codesign, design, seed_of_lane))
 
-    def abstract_state(self, seed: int, *, codesign: bool, design: Any = None) -> TrainState:
-        return jax.eval_shape(self.init, *self._init_args(seed, codesign, design))
+    def abstract_state(self, seed: int, *, codesign: bool, design: Any = None, seed_of_lane: Any = None) -> TrainState:
+        return jax.eval_shape(self.init, *self._init_args(seed, codesign, design, seed_of_lane))
 
 
 def compiled_for(
@@ -346,6 +362,7 @@ def train_run(
     env: Any = None,
     talents: dict[str, Any] | None = None,
     pareto_model: str | Path | None = None,
+    seed_of_lane: Any = None,
 ) -> dict:
     """Train (or resume) a run in ``run_dir``; returns the ``talents.json`` content.
 
@@ -363,10 +380,13 @@ def train_run(
         env: the environment (default :func:`build_env` of ``map_path``).
         talents: ``make_trainer`` keywords (default :func:`talent_space`): ``decode`` to train
             the talents (and to share one program between modes), ``fixed_talents`` for the
-            fixed design.
+            fixed design (``f32[3]``, or ``f32[seeds, 3]``: a population, one design per lane).
         pareto_model: with ``talents`` left out, the Pareto model file (``swarmjax pareto``) whose
             decoder and fixed design the run uses (default: the shipped model); recorded, so a
             resume must name the same file.
+        seed_of_lane: with a population, the training seed of each lane (lane ``i`` starts from
+            the key seed ``seed_of_lane[i]`` has in a run of its own; default: lane ``i`` is seed
+            ``i``); recorded.
     """
     run = Path(run_dir)
     chunk = default_chunk(config.num_updates) if chunk is None else chunk
@@ -380,6 +400,8 @@ def train_run(
     meta = _run_meta(config, map_path, seeds, devices, seed, chunk)
     if pareto_model is not None:  # runs on the shipped model record none, as they did before
         meta["pareto_model"] = str(Path(pareto_model).absolute())
+    if seed_of_lane is not None:
+        meta["seed_of_lane"] = [int(k) for k in seed_of_lane]
     talents = talent_space(config, pareto_model) if talents is None else talents
     env = training_env(config, map_path) if env is None else env  # a bad map fails here
     check_output_dir(run, RUN_FILES, RUN_DIRS)
@@ -391,7 +413,7 @@ def train_run(
         if primary:
             write_json(run / "config.json", meta)
         compiled = compiled_for(config, env, seeds, devices, chunk, talents.get("decode"))
-        start = {"codesign": config.codesign, "design": talents.get("fixed_talents")}
+        start = {"codesign": config.codesign, "design": talents.get("fixed_talents"), "seed_of_lane": seed_of_lane}
         store = CheckpointStore(run / "checkpoints")
         bar = None
         try:
