@@ -9,9 +9,10 @@ that made it (rebuilt from what the output records) and the machine it ran on::
     python scripts/update_results.py runs/quick runs/bench_train.json
 
 A folder holding ``missions.json`` (``swarmjax missions``) gives the map of missions, a second table
-in ``docs/results.md``. A page given no input of its kind is left as it is (a missing one is
-written with its table's header and no rows). Nothing here runs a
-study or a benchmark: the numbers are the outputs'.
+in ``docs/results.md``; a folder holding ``landscape.json`` (``swarmjax landscape``) a row of a third,
+with the regret of any study given beside it that was compared with it (``codesign --landscape``).
+A page given no input of its kind is left as it is (a missing one is written with its table's
+header and no rows). Nothing here runs a study or a benchmark: the numbers are the outputs'.
 """
 
 from __future__ import annotations
@@ -33,6 +34,10 @@ BENCH_HEADER = "| benchmark | result | machine | command |"
 MISSIONS_HEADER = (
     "| mission | axis | what changes | greedy success, 5 km | spread along the 5 km curve [95 % CI] "
     "| 15 km minus 5 km [95 % CI] | critical path (successes) |"
+)
+LANDSCAPE_HEADER = (
+    "| mission | points x seeds | oracle: test success [95 % CI] | best 5 km point | headroom [95 % CI] "
+    "| co-design regret [95 % CI] | co-design minus best 5 km point | time | machine | command |"
 )
 #: Written before the map of missions was run (commit 56e1159 froze the missions it measures).
 MISSIONS_INTRO = """## Map of missions: where the body can matter
@@ -130,11 +135,66 @@ def study_command(report: dict, folder: Path) -> str:
         args += ["--compare"] if report.get("comparison") else []
     else:
         fields = {f: "--" + f.replace("_path", "") for f in ("preset", "map_path", "seeds", "episodes", "steps")}
-        fields.update(seed="--seed", devices="--devices")
-        args = ["swarmjax", "codesign", *_flags(config, fields, {"seed": 0, "devices": 1})]
+        fields.update(seed="--seed", devices="--devices", mission="--mission")
+        args = ["swarmjax", "codesign", *_flags(config, fields, {"seed": 0, "devices": 1, "mission": "rebuilt"})]
         for name, value in config.get("overrides") or ():
             args += ["--set", f"{name}={value}"]
+        if "landscape" in report:
+            args += ["--landscape", report["landscape"]["folder"]]
     return shlex.join([*args, "--out", str(folder)])
+
+
+def landscape_command(summary: dict, folder: Path) -> str:
+    """The ``swarmjax landscape`` command line that a ``landscape.json`` records."""
+    fields = {f: "--" + f.replace("_path", "").replace("_", "-") for f in (
+        "preset", "map_path", "mission", "grid", "seeds", "episodes", "selection_episodes", "steps", "seed",
+        "pareto_model")}  # fmt: skip
+    fields["curve_points"] = "--points"
+    defaults = {"mission": "rebuilt", "grid": 4, "seeds": 2, "episodes": 250, "selection_episodes": 250, "seed": 0,
+                "curve_points": 5}  # fmt: skip
+    args = ["swarmjax", "landscape", *_flags(summary["config"], fields, defaults)]
+    for name, value in summary["config"].get("overrides") or ():
+        args += ["--set", f"{name}={value}"]
+    return shlex.join([*args, "--out", str(folder)])
+
+
+def _difference(d: dict | None) -> str:
+    if not d:
+        return "not compared"
+    lo, hi = d["ci95"]
+    return f"{d['difference']:+.3f} [{lo:+.3f}, {hi:+.3f}] ({d.get('seeds_compared', d.get('seeds'))} seeds)"
+
+
+def landscape_row(summary: dict, folder: Path, studies: list[tuple[dict, Path]]) -> str:
+    """One row per landscape, with the first study given that was compared with it."""
+    compared = next((r for r, _ in studies if Path(r.get("landscape", {}).get("folder", "")).resolve()
+                     == folder.resolve()), {})  # fmt: skip
+    o, b = summary["oracle"], summary["best_5km"]
+    cfg = summary["config"]
+    point = lambda p: f"{p['name']} (y {p['y'][0]:.2f}, {p['y'][1]:.2f}): {p['success']:.3f} {_interval(p['ci95'])}"  # noqa: E731
+    cells = [
+        f"`{summary['mission']}`",
+        f"{len(summary['points'])} x {cfg['seeds']}",
+        point(o),
+        point(b),
+        _difference(summary["headroom"]),
+        _difference(compared.get("regret")),
+        _difference(compared.get("codesign_minus_best_5km")),
+        _duration(sum(summary.get("timings_s", {}).values()) or None),
+        summary.get("device", {}).get("summary", "n/a"),
+        f"`{landscape_command(summary, folder)}`",
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+def landscapes_section(landscapes: list[tuple[dict, Path]], studies: list[tuple[dict, Path]]) -> str:
+    rule = "|" + "---|" * LANDSCAPE_HEADER.count(" | ") + "---|"
+    rows = [landscape_row(summary, folder, studies) for summary, folder in landscapes]
+    figure = "![the trained landscape](img/landscape.png)"
+    note = ("Intervals of points are over seeds, test scenarios and episodes; differences are paired (the "
+            "co-design study's seeds that the landscape also has). The oracle and the best 5 km point are "
+            "picked on training-scenario episodes.")
+    return "\n".join([LANDSCAPE_INTRO, "", LANDSCAPE_HEADER, rule, *rows, "", note, "", figure, ""])
 
 
 def _comparison(report: dict) -> str:
@@ -317,20 +377,22 @@ def missions_section(result: dict) -> str:
     return "\n".join([MISSIONS_INTRO, "", MISSIONS_HEADER, rule, *mission_rows(result), "", summary, "", figure, ""])
 
 
-def read_inputs(paths: list[Path]) -> tuple[list[tuple[dict, Path]], list[dict], list[dict]]:
-    """``(studies, benchmarks, mission maps)``: each study folder's ``report.json``, each bench
-    output and each ``missions.json`` folder's map."""
-    studies, benches, maps = [], [], []
+def read_inputs(paths: list[Path]) -> tuple[list[tuple[dict, Path]], list[dict], list[dict], list[tuple[dict, Path]]]:
+    """``(studies, benchmarks, mission maps, landscapes)``: each study folder's ``report.json``, each
+    bench output, each ``missions.json`` folder's map and each ``landscape.json`` folder's landscape."""
+    studies, benches, maps, landscapes = [], [], [], []
     for path in paths:
         if path.is_dir() and (path / "missions.json").is_file():
             maps.append(json.loads((path / "missions.json").read_text()))
+        elif path.is_dir() and (path / "landscape.json").is_file():
+            landscapes.append((json.loads((path / "landscape.json").read_text()), path))
         elif path.is_dir():
             studies.append((json.loads((path / "report.json").read_text()), path))
         else:
             result = json.loads(path.read_text())
             bench_name(result)  # not a bench output: refused here, by name
             benches.append(result)
-    return studies, benches, maps
+    return studies, benches, maps, landscapes
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -339,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--docs", type=Path, default=DOCS, help="folder of results.md and benchmarks.md")
     args = parser.parse_args(argv)
     try:
-        studies, benches, maps = read_inputs(args.inputs)
+        studies, benches, maps, landscapes = read_inputs(args.inputs)
     except (OSError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -363,8 +425,11 @@ def main(argv: list[str] | None = None) -> int:
         rebuilt_by,
     )
     results += "".join("\n" + missions_section(m) for m in maps)
+    if landscapes:
+        results += "\n" + landscapes_section(landscapes, studies)
     args.docs.mkdir(parents=True, exist_ok=True)
-    for name, text, given in (("results.md", results, studies or maps), ("benchmarks.md", benchmarks, benches)):
+    pages = (("results.md", results, studies or maps or landscapes), ("benchmarks.md", benchmarks, benches))
+    for name, text, given in pages:
         if given or not (args.docs / name).exists():
             (args.docs / name).write_text(text)
     return 0

@@ -31,6 +31,10 @@ def register(sub) -> None:
         "--set", dest="overrides", action="append", default=[], metavar="FIELD=VALUE",
         help="a TrainConfig field for both trainings (repeatable), e.g. --set greedy_prior=6",
     )
+    p.add_argument(
+        "--landscape", metavar="DIR",
+        help="a finished `swarmjax landscape` folder of this mission: adds regret against its oracle to the report",
+    )
     p.add_argument("--out", required=True, help="study folder; re-running with it reuses finished stages")
     p.add_argument("--json", action="store_true", help="print report.json on stdout (progress goes to stderr)")
     p.set_defaults(func=_run)
@@ -54,11 +58,15 @@ def _run(args: argparse.Namespace) -> int:
     cfg = dataclasses.replace(cfg, devices=parse_devices(args.devices, cfg.train_config("codesign").num_envs))
     with io_errors():
         if args.json:
-            report = run_codesign(args.out, cfg, log=progress_line)
+            report = run_codesign(args.out, cfg, log=progress_line, landscape=args.landscape)
             sys.stdout.write(dumps(report, indent=2) + "\n")
             return 0
-        report = run_codesign(args.out, cfg)
+        report = run_codesign(args.out, cfg, landscape=args.landscape)
     print(report["effect"])
+    if "regret" in report:
+        regret, lo, hi = report["regret"]["difference"], *report["regret"]["ci95"]
+        headroom = report["landscape"]["headroom"]["difference"]
+        print(f"against the landscape: headroom {headroom:+.3f}, regret {regret:+.3f} [{lo:+.3f}, {hi:+.3f}]")
     print(comparison_text(report["against_paper"]))
     print(f"report: {args.out}/report.md")
     return 0

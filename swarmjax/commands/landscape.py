@@ -36,6 +36,10 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed (the co-design study's, default 0)")
     p.add_argument("--pareto-model", metavar="NPZ", help="saved Pareto model (default: the shipped one)")
     p.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="FIELD=VALUE",
+        help="a TrainConfig field for every point's training (repeatable), as codesign --set",
+    )
+    p.add_argument(
         "--devices", default="auto", metavar="N|auto",
         help="devices to split each update's environments over (default auto)",
     )
@@ -51,12 +55,14 @@ def _run(args: argparse.Namespace) -> int:
     from swarmjax.devices import parse_devices
     from swarmjax.io import dumps, io_errors
     from swarmjax.scenario.missions import get_mission
+    from swarmjax.study.codesign import STUDY_SETS
     from swarmjax.study.landscape import LandscapeConfig, run_landscape
+    from swarmjax.train.config import parse_overrides
 
     cfg = LandscapeConfig(
         preset=args.preset, map_path=args.map_path, grid=args.grid, curve_points=args.points, seeds=args.seeds,
         episodes=args.episodes, selection_episodes=args.selection_episodes, steps=args.steps, seed=args.seed,
-        pareto_model=args.pareto_model,
+        pareto_model=args.pareto_model, overrides=parse_overrides(args.overrides, STUDY_SETS),
         **({} if args.mission is None else {"mission": get_mission(args.mission).name}),
     )  # fmt: skip
     cfg = dataclasses.replace(cfg, devices=parse_devices(args.devices, cfg.train_config().num_envs))

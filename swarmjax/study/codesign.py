@@ -267,8 +267,12 @@ def codesign_stages(cfg: StudyConfig) -> list[Stage]:
     ]
 
 
-def run_codesign(out: str | Path, cfg: StudyConfig, *, log=print) -> dict:
-    """Run (or resume) the study in ``out``; returns ``report.json``'s content."""
+def run_codesign(out: str | Path, cfg: StudyConfig, *, log=print, landscape: str | Path | None = None) -> dict:
+    """Run (or resume) the study in ``out``; returns ``report.json``'s content.
+
+    ``landscape``: a finished ``swarmjax landscape`` folder of the study's mission and settings;
+    the report is then written again with the study against it (``regret`` and the rest, see
+    :func:`~swarmjax.study.report.write_report`), also for a study that finished earlier."""
     if cfg.seeds < 1 or cfg.episodes < 1:
         raise SwarmjaxError(f"need at least one seed and one episode, got {cfg.seeds} and {cfg.episodes}")
     from swarmjax.study.sensitivity import SensitivityConfig
@@ -279,7 +283,16 @@ def run_codesign(out: str | Path, cfg: StudyConfig, *, log=print) -> dict:
 
         open_map(cfg.map_path)  # a bad map fails here, before any stage starts
     cfg.train_config("codesign")  # and so does an impossible training budget
+    if landscape is not None:
+        from swarmjax.study.landscape import read_landscape
+
+        read_landscape(landscape)  # a missing landscape fails here, before any stage starts
     check_output_dir(out, ("study.json", "report.json", "report.md"))
     with locked(out):
-        run_stages(out, codesign_stages(cfg), cfg.record(), log=log)
+        results = run_stages(out, codesign_stages(cfg), cfg.record(), log=log)
+        if landscape is not None:
+            from swarmjax.study.report import write_report
+
+            write_report(Path(out), cfg, results, landscape=landscape)
+            log(f"against the landscape in {landscape}: report.json `regret`, fig_landscape.png")
         return json.loads((Path(out) / "report.json").read_text())

@@ -70,6 +70,7 @@ class LandscapeConfig:
         devices: devices each update splits its environments over.
         pareto_model: saved Pareto model whose decoder square the points lie on (``None``: the
             shipped one); a co-design study compared with the landscape should decode with it.
+        overrides: further ``TrainConfig`` fields, as a co-design study's ``overrides``.
     """
 
     preset: str = "quick"
@@ -85,6 +86,7 @@ class LandscapeConfig:
     seed: int = 0
     devices: int = 1
     pareto_model: str | None = None
+    overrides: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("grid", "curve_points", "seeds", "episodes", "selection_episodes", "devices"):
@@ -102,16 +104,22 @@ class LandscapeConfig:
         return self.points * self.seeds
 
     def train_config(self):
-        """Every point's training: the co-design study's fixed-design config (same program)."""
-        from swarmjax.train.config import preset
+        """Every point's training: the fixed-design training of a co-design study with these
+        settings (:class:`~swarmjax.study.codesign.StudyConfig`), so the two run one program."""
+        from swarmjax.study.codesign import StudyConfig
 
-        overrides: dict[str, Any] = {"mode": "fixed", "fixed_range_m": self.range_m, "mission": self.mission}
-        if self.steps is not None:
-            overrides["total_steps"] = self.steps
-        return preset(self.preset, **overrides)
+        study = StudyConfig(
+            preset=self.preset, map_path=self.map_path, fixed_range_m=self.range_m, steps=self.steps,
+            mission=self.mission, overrides=tuple(map(tuple, self.overrides)),
+        )  # fmt: skip
+        return study.train_config("fixed")
 
     def record(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """What ``study.json`` holds (a landscape without overrides records none)."""
+        record = dataclasses.asdict(self)
+        if not self.overrides:
+            del record["overrides"]
+        return record
 
 
 def landscape_points(cfg: LandscapeConfig) -> list[dict[str, Any]]:
@@ -207,6 +215,7 @@ def _pick(points: list[dict], among: Sequence[int]) -> int:
 
 def landscape_summary(cfg: LandscapeConfig, results: dict) -> dict[str, Any]:
     """``landscape.json``'s content from the stages' results (module doc)."""
+    from swarmjax.bench.common import device_info
     from swarmjax.study.evaluate import paired_difference
     from swarmjax.study.intervals import StratifiedBootstrap, read_outcomes
 
@@ -251,6 +260,7 @@ def landscape_summary(cfg: LandscapeConfig, results: dict) -> dict[str, Any]:
         "tested_on": f"test bank, {cfg.episodes} episodes per seed (key PRNGKey(seed + {TEST_KEY_OFFSET}))",
         "outcomes": results["evaluate"]["outcomes"],
         "timings_s": {k: float(results[k]["seconds"]) for k in ("train", "select", "evaluate")},
+        "device": device_info(),
     }  # fmt: skip
 
 
@@ -263,6 +273,109 @@ def read_landscape(folder: str | Path) -> dict[str, Any]:
         )
     return json.loads(path.read_text())
 
+
+def codesign_trajectory(run_dir: str | Path, model, seed: int) -> np.ndarray:
+    """Decoder inputs ``f32[U, 2]`` of a co-design run's deterministic talents after every update
+    of one seed (its ``metrics.jsonl``; :func:`~swarmjax.design.pareto.encode` inverts the decoder)."""
+    from swarmjax.design.pareto import encode
+    from swarmjax.train.progress import read_rows
+
+    rows = [r for r in read_rows(Path(run_dir) / "metrics.jsonl") if r["seed"] == seed]
+    rows.sort(key=lambda r: r["update"])
+    talents = np.asarray([[r[name] for name in TALENT_NAMES] for r in rows], np.float32).reshape(-1, 3)
+    return np.asarray(encode(model, talents))
+
+
+def codesign_against_landscape(landscape_dir: str | Path, study_cfg, results: dict) -> dict[str, Any]:
+    """A finished co-design study (its config and stage results) against a landscape of the same
+    mission, map, training settings, base seed and test episodes.
+
+    Returns (JSON): ``landscape`` (its folder, ``oracle``, ``best_5km``, ``headroom``),
+    ``regret`` (oracle minus co-design test success, paired over the seeds both have, with the
+    bootstrap ``ci95`` and the seeds' ``ci95_seeds``), ``codesign_minus_best_5km`` (the same
+    against the landscape's best 5 km point), ``distance_to_oracle`` (the learned talents' distance
+    from the oracle in decoder coordinates, per seed and for the run's chosen seed),
+    ``same_decoder`` (whether both decode with one Pareto model file) and ``trajectory``, the
+    chosen seed's decoder inputs over training.
+
+    Raises:
+        SwarmjaxError: the landscape is of another mission, map, training or test.
+    """
+    from swarmjax.design.pareto import DEFAULT_PATH, encode, load_pareto
+    from swarmjax.study.evaluate import paired_difference
+    from swarmjax.study.intervals import StratifiedBootstrap, read_outcomes
+    from swarmjax.train.run import file_sha256
+
+    folder = Path(landscape_dir)
+    land = read_landscape(folder)
+    wanted = {
+        "mission": study_cfg.mission,
+        "map": study_cfg.map_path,
+        "seed": study_cfg.seed,
+        "episodes": study_cfg.episodes,
+        "train_config": study_cfg.train_config("fixed").to_dict(),
+    }
+    found = {**{k: land["config"][k] for k in ("seed", "episodes")}, **{k: land[k] for k in ("mission", "map")},
+             "train_config": land["train_config"]}  # fmt: skip
+    differ = sorted(k for k in wanted if json.loads(json.dumps(wanted[k])) != found[k])
+    if differ:
+        raise SwarmjaxError(
+            f"the landscape in {str(folder)!r} differs from the study in {', '.join(differ)}; "
+            "train a landscape with the study's mission, map, preset, steps, seed and episodes"
+        )
+    oracle, best = land["oracle"], land["best_5km"]
+    tested = read_outcomes(folder / "evaluate" / "outcomes.npz")
+    codesign = read_outcomes(results["evaluate"]["outcomes"])["codesign"]
+    per_seed = [row["success_rate"] for row in results["evaluate"]["codesign"]["per_seed"]]
+    common = min(land["config"]["seeds"], len(per_seed))
+
+    def common_seeds(outcomes: dict) -> dict[str, np.ndarray]:
+        kept = outcomes["seed"] < common
+        return {k: v[kept] for k, v in outcomes.items()}
+
+    mine = common_seeds(codesign)
+    cells = lambda o: (o["scenario"], o["seed"])  # noqa: E731
+
+    def difference(first: tuple[dict, list], second: tuple[dict, list]) -> dict[str, Any]:
+        """``first`` minus ``second`` (each: per-episode outcomes, per-seed success) over the common seeds."""
+        (a, a_seeds), (b, b_seeds) = first, second
+        if not all(np.array_equal(x, y) for x, y in zip(cells(a), cells(b))):
+            raise SwarmjaxError(f"the landscape in {str(folder)!r} played other test episodes than the study")
+        out = paired_difference(a_seeds[:common], b_seeds[:common])
+        out["ci95"] = StratifiedBootstrap(*cells(a)).difference_interval(a["success"], b["success"], bounds=(-1.0, 1.0))
+        return {**out, "seeds_compared": common}
+
+    point = lambda p: (common_seeds(tested[p["name"]]), p["per_seed_success"])  # noqa: E731
+    regret = difference(point(oracle), (mine, per_seed))
+    over_best = difference((mine, per_seed), point(best))
+    model = load_pareto(results["pareto"]["model"])
+    land_model = land["config"]["pareto_model"] or DEFAULT_PATH
+    learned = np.asarray([[t[name] for name in TALENT_NAMES] for t in results["train_codesign"]["per_seed"]])
+    y = np.asarray(encode(model, jnp.asarray(learned, jnp.float32)))
+    distance = np.linalg.norm(y - np.asarray(oracle["y"]), axis=1)
+    run = Path(results["train_codesign"]["run"])
+    chosen = json.loads((run / "talents.json").read_text())["seed"]
+    trajectory = codesign_trajectory(run, model, chosen)
+    keep = ("name", "set", "y", "talents", "success", "ci95", "selection_success")
+    return {
+        "landscape": {
+            "folder": str(folder),
+            "oracle": {k: oracle[k] for k in keep},
+            "best_5km": {k: best[k] for k in keep},
+            "headroom": land["headroom"],
+        },
+        "regret": regret,
+        "codesign_minus_best_5km": over_best,
+        "distance_to_oracle": {
+            "per_seed": distance.tolist(),
+            "mean": float(distance.mean()),
+            "chosen_seed": int(chosen),
+            "chosen": float(distance[chosen]),
+            "learned_y": y.tolist(),
+        },
+        "same_decoder": file_sha256(results["pareto"]["model"]) == file_sha256(land_model),
+        "trajectory": trajectory.round(4).tolist(),
+    }
 
 def iso_range_line(model, range_m: float, grid: int = 201) -> np.ndarray:
     """Decoder inputs ``f32[N, 2]`` whose range lies within 0.5 % of ``range_m``, ordered by the

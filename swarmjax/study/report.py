@@ -309,8 +309,13 @@ def comparison_text(rows: list[dict[str, str]]) -> str:
     return "\n".join(lines)
 
 
-def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
-    """Write ``report.json``, ``report.md`` and the figures into ``root``; returns the summary."""
+def write_report(root: Path, cfg, results: dict[str, Any], landscape: str | Path | None = None) -> dict:
+    """Write ``report.json``, ``report.md`` and the figures into ``root``; returns the summary.
+
+    With ``landscape`` (a finished ``swarmjax landscape`` folder of the study's mission and settings),
+    the report also holds the study against it (:func:`~swarmjax.study.landscape.codesign_against_landscape`:
+    ``landscape``, ``regret``, ``codesign_minus_best_5km``, ``distance_to_oracle``) and
+    ``fig_landscape.png``, the landscape with co-design's talents over training drawn on it."""
     from swarmjax.bench.common import device_info
     from swarmjax.design.pareto import load_pareto
     from swarmjax.study.drawing import plot_quadcopters
@@ -381,9 +386,48 @@ def write_report(root: Path, cfg, results: dict[str, Any]) -> dict:
     # Only the paper's network makes the training rate a like-for-like comparison with the paper's.
     report["paper_network"] = cfg.train_config("codesign").network == PAPER.network
     report["against_paper"] = paper_comparison(report)
+    if landscape is not None:
+        from swarmjax.study.landscape import codesign_against_landscape, plot_landscape, read_landscape
+
+        checked = codesign_against_landscape(landscape, cfg, results)
+        trajectory = np.asarray(checked.pop("trajectory"))
+        report.update(checked)
+        figure = plot_landscape(read_landscape(landscape), trajectory)
+        figures["landscape"] = save_png(figure, root / "fig_landscape.png", dpi=120)
     write_json(root / "report.json", report)
     write_text(root / "report.md", _markdown(report, results))
     return {"report": str(root / "report.json"), "figures": figures}
+
+
+def landscape_markdown(r: dict) -> list[str]:
+    """The report's section on the study against a trained landscape."""
+    land, regret, over, dist = r["landscape"], r["regret"], r["codesign_minus_best_5km"], r["distance_to_oracle"]
+    cell = lambda d: f"{d['difference']:+.3f} [{fmt(d['ci95'][0], 3)}, {fmt(d['ci95'][1], 3)}]"  # noqa: E731
+    point = lambda p: (f"{p['name']} (y = {p['y'][0]:.2f}, {p['y'][1]:.2f}): {p['success']:.3f} "  # noqa: E731
+                       f"[{fmt(p['ci95'][0], 3)}, {fmt(p['ci95'][1], 3)}]")
+    return [
+        "## Against the trained landscape",
+        "",
+        f"Every design of the landscape in `{land['folder']}` trained with this study's fixed-design settings; "
+        "the oracle and the best 5 km point picked on training scenarios, scored on this study's test episodes. "
+        f"Differences are paired over the {regret['seeds_compared']} seeds both have (95 % bootstrap intervals).",
+        "",
+        "| | test success or difference |",
+        "|---|---|",
+        f"| oracle | {point(land['oracle'])} |",
+        f"| best 5 km point | {point(land['best_5km'])} |",
+        f"| headroom (oracle minus best 5 km point) | {cell(land['headroom'])} |",
+        f"| regret (oracle minus co-design) | {cell(regret)} |",
+        f"| co-design minus best 5 km point | {cell(over)} |",
+        f"| co-design's distance from the oracle (decoder square) | {dist['mean']:.3f} mean over seeds, "
+        f"{dist['chosen']:.3f} for seed {dist['chosen_seed']} |",
+        "",
+        *([] if r["same_decoder"] else
+          ["The landscape decodes with another Pareto model file than this study's; decoder coordinates "
+           "name nearly but not exactly the same talents.", ""]),
+        "![landscape](fig_landscape.png)",
+        "",
+    ]  # fmt: skip
 
 
 def _critical_paths(evaluations: dict[str, dict]) -> dict[str, dict]:
@@ -448,6 +492,8 @@ def _markdown(r: dict, results: dict) -> str:
     ]
     if "critical_path" in r["figures"]:
         lines += critical_path_markdown(_critical_paths(ev), r["figures"]["critical_path"])
+    if "regret" in r:
+        lines += landscape_markdown(r)
     sens, sel = r["sensitivity"], r["fixed"]["selection"]
     lo, hi = sens["ci95"]
     spread_lo, spread_hi = sens["along_5km_spread_ci95"]
