@@ -153,3 +153,31 @@ def test_a_mission_map_is_a_second_table_and_the_bench_page_is_left_as_it_was(tm
     assert "| `sourced/uav1` | UAV platoons | 1 UAV platoon for 10 suspects | 0.710 | 0.083 [0.041, 0.120] " in results
     assert "uav sweep 41 s, ugv drive 88 s" in results and "on: `sourced/uav1`" in results
     assert (docs / "benchmarks.md").read_text() == "kept\n"
+
+
+def test_a_landscape_is_a_third_table_with_the_regret_of_the_study_compared_with_it(tmp_path):
+    def point(name, y, rate):
+        return {"name": name, "set": "surface", "y": y, "success": rate, "ci95": [rate - 0.1, rate + 0.05]}
+
+    folder = tmp_path / "landscape_uav1"
+    folder.mkdir()
+    summary = {
+        "mission": "sourced/uav1", "points": [point("grid 0,0", [0, 0], 0.65)] * 21,
+        "oracle": point("5 km 3", [0.86, 1.0], 0.888), "best_5km": point("5 km 3", [0.86, 1.0], 0.888),
+        "headroom": {"difference": 0.0, "ci95": [-0.006, 0.006], "seeds": 2},
+        "config": {"preset": "quick", "map_path": None, "mission": "sourced/uav1", "grid": 4, "curve_points": 5,
+                   "seeds": 2, "episodes": 250, "selection_episodes": 250, "steps": None, "seed": 0,
+                   "pareto_model": None},
+        "timings_s": {"train": 2340.0, "select": 37.0, "evaluate": 40.0}, "device": DEVICE,
+    }  # fmt: skip
+    (folder / "landscape.json").write_text(json.dumps(summary))
+    compared = {"folder": str(folder)}
+    regret = {"difference": 0.036, "ci95": [-0.061, 0.142], "seeds_compared": 2}
+    over = {"difference": -0.036, "ci95": [-0.142, 0.061], "seeds_compared": 2}
+    run = study(tmp_path, landscape=compared, regret=regret,
+                codesign_minus_best_5km=over)  # fmt: skip
+    results, _ = rebuild(tmp_path, run, folder)
+    assert "5 km 3 (y 0.86, 1.00): 0.888 [78.8, 93.8]" in results
+    assert "+0.036 [-0.061, +0.142] (2 seeds)" in results and "-0.036 [-0.142, +0.061] (2 seeds)" in results
+    assert "`swarmjax landscape --preset quick --mission sourced/uav1 --out " in results and "40.3 min" in results
+    assert f"--landscape {folder}" in results

@@ -432,7 +432,7 @@ def plot_landscape(summary: dict[str, Any], trajectory: np.ndarray | None = None
     ax.set_ylabel("decoder input y1 (cruise speed within its band)")
     ax.set_xlim(-half, 1 + half)
     ax.set_ylim(-half, 1 + half)
-    ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
+    ax.legend(fontsize=7, loc="lower left", framealpha=0.8)
     return fig
 
 
