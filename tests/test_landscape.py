@@ -17,7 +17,13 @@ from swarmjax.design.pareto import DEFAULT_PATH
 from swarmjax.errors import SwarmjaxError
 from swarmjax.study.codesign import StudyConfig
 from swarmjax.study.intervals import read_outcomes, write_outcomes
-from swarmjax.study.landscape import LandscapeConfig, codesign_against_landscape, landscape_points, run_landscape
+from swarmjax.study.landscape import (
+    LandscapeConfig,
+    codesign_against_landscape,
+    landscape_points,
+    lattice_success,
+    run_landscape,
+)
 from swarmjax.train import config as train_config
 from swarmjax.train.run import load_run, talent_space, train_run
 
@@ -62,6 +68,14 @@ def test_every_point_is_trained_tested_and_the_oracle_picked_on_training_scenari
     kept = read_outcomes(out / "evaluate" / "outcomes.npz")
     assert set(kept) == {p["name"] for p in points}
     assert all(len(o["success"]) == tiny.seeds * tiny.episodes for o in kept.values())
+
+
+def test_the_lattice_surface_meets_every_lattice_point_and_averages_between_them(landscape):
+    _, summary = landscape
+    lattice = [p for p in summary["points"] if p["set"] == "surface"]
+    at_points = lattice_success(summary, [p["y"] for p in lattice])
+    np.testing.assert_allclose(at_points, [p["success"] for p in lattice])
+    assert lattice_success(summary, [0.5, 0.5]) == pytest.approx(np.mean([p["success"] for p in lattice]))
 
 
 def test_a_lane_trains_what_its_design_trains_alone(landscape, tiny, tmp_path):

@@ -286,6 +286,18 @@ def codesign_trajectory(run_dir: str | Path, model, seed: int) -> np.ndarray:
     return np.asarray(encode(model, talents))
 
 
+def lattice_success(summary: dict[str, Any], y) -> np.ndarray:
+    """The landscape's test success at decoder inputs ``y`` ``f[..., 2]``, interpolated bilinearly
+    between the lattice's points (a coarse lattice gives a coarse surface)."""
+    grid = summary["config"]["grid"]
+    rates = np.array([p["success"] for p in summary["points"] if p["set"] == "surface"]).reshape(grid, grid)
+    u = np.clip(np.asarray(y, np.float64), 0.0, 1.0) * (grid - 1)
+    i, j = (np.minimum(np.floor(u[..., k]).astype(int), grid - 2) for k in (0, 1))
+    fi, fj = u[..., 0] - i, u[..., 1] - j
+    return ((1 - fi) * (1 - fj) * rates[i, j] + fi * (1 - fj) * rates[i + 1, j]
+            + (1 - fi) * fj * rates[i, j + 1] + fi * fj * rates[i + 1, j + 1])  # fmt: skip
+
+
 def codesign_against_landscape(landscape_dir: str | Path, study_cfg, results: dict) -> dict[str, Any]:
     """A finished co-design study (its config and stage results) against a landscape of the same
     mission, map, training settings, base seed and test episodes.
@@ -296,7 +308,9 @@ def codesign_against_landscape(landscape_dir: str | Path, study_cfg, results: di
     against the landscape's best 5 km point), ``distance_to_oracle`` (the learned talents' distance
     from the oracle in decoder coordinates, per seed and for the run's chosen seed),
     ``same_decoder`` (whether both decode with one Pareto model file) and ``trajectory``, the
-    chosen seed's decoder inputs over training.
+    chosen seed's decoder inputs over training. ``landscape_at_learned`` is the lattice's success at
+    each seed's learned talents (:func:`lattice_success`): the oracle minus it is the part of the
+    regret that the talents' choice explains, it minus co-design's own success the controller's part.
 
     Raises:
         SwarmjaxError: the landscape is of another mission, map, training or test.
@@ -366,6 +380,10 @@ def codesign_against_landscape(landscape_dir: str | Path, study_cfg, results: di
         },
         "regret": regret,
         "codesign_minus_best_5km": over_best,
+        "landscape_at_learned": {
+            "per_seed": lattice_success(land, y).tolist(),
+            "mean": float(lattice_success(land, y).mean()),
+        },
         "distance_to_oracle": {
             "per_seed": distance.tolist(),
             "mean": float(distance.mean()),

@@ -421,6 +421,8 @@ def landscape_markdown(r: dict) -> list[str]:
         f"| co-design minus best 5 km point | {cell(over)} |",
         f"| co-design's distance from the oracle (decoder square) | {dist['mean']:.3f} mean over seeds, "
         f"{dist['chosen']:.3f} for seed {dist['chosen_seed']} |",
+        f"| the lattice's success at co-design's learned talents (bilinear) | "
+        f"{r['landscape_at_learned']['mean']:.3f} mean over seeds |",
         "",
         *([] if r["same_decoder"] else
           ["The landscape decodes with another Pareto model file than this study's; decoder coordinates "
