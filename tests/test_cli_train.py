@@ -164,7 +164,9 @@ def test_set_reaches_the_training_config_and_its_own_flags_are_refused(command, 
         raise SwarmjaxError("stopped before training")
 
     monkeypatch.setattr("swarmjax.train.run.train_run", lambda run, config, **kw: stop_with(config))
-    monkeypatch.setattr("swarmjax.study.codesign.run_codesign", lambda out, cfg: stop_with(cfg.train_config("fixed")))
+    monkeypatch.setattr(
+        "swarmjax.study.codesign.run_codesign", lambda out, cfg, **kw: stop_with(cfg.train_config("fixed"))
+    )
     args = [*command, "--devices", "1", "--out", str(tmp_path / "run")]
     assert main([*args, "--set", "greedy_prior=6", "--set", "lr=5e-4", "--steps", "8192"]) == 2
     [config] = seen

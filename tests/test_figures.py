@@ -16,7 +16,7 @@ from swarmjax.env.render import Trajectory, animate, plot_replay
 from swarmjax.errors import SwarmjaxError
 from swarmjax.maps.plot import plot_map
 from swarmjax.maps.procedural import procedural_city
-from swarmjax.study import ablations, critical_path, mission_map, nested_report, report, sensitivity
+from swarmjax.study import ablations, critical_path, landscape, mission_map, nested_report, report, sensitivity
 from swarmjax.study.drawing import plot_quadcopters
 from swarmjax.train.curves import plot_curves
 
@@ -94,7 +94,20 @@ def _plots(city, front):
         "plot_critical_path": (critical_path.plot_critical_path, (_critical_paths(),), 2),
         "plot_mission_map": (mission_map.plot_mission_map,
                              ({"missions": [_mission_row("a", None), _mission_row("b", 0.0)]},), 1),
+        "plot_landscape": (landscape.plot_landscape, (_landscape(), np.array([[0.5, 0.5], [0.8, 0.3]])), 1),
     }  # fmt: skip
+
+
+def _landscape():
+    """A 2 x 2 lattice and one 5 km point, the oracle at a corner."""
+    def point(name, kind, y, rate):
+        return {"name": name, "set": kind, "y": y, "success": rate}
+
+    points = [point(f"grid {i},{j}", "surface", [float(i), float(j)], 0.6 + 0.1 * i + 0.05 * j)
+              for i in (0, 1) for j in (0, 1)] + [point("5 km 0", "along_5km_curve", [0.7, 1.0], 0.7)]
+    return {"mission": "sourced/uav1", "points": points, "oracle": points[3], "best_5km": points[4],
+            "headroom": {"difference": 0.15, "ci95": [0.05, 0.25]},
+            "config": {"grid": 2, "range_m": 5000.0, "pareto_model": None}}  # fmt: skip
 
 
 def _mission_row(name, low):
