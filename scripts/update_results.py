@@ -36,7 +36,8 @@ MISSIONS_HEADER = (
     "| 15 km minus 5 km [95 % CI] | critical path (successes) |"
 )
 LANDSCAPE_HEADER = (
-    "| mission | points x seeds | oracle: test success [95 % CI] | best 5 km point | headroom [95 % CI] "
+    "| mission | points x seeds | trained success over the points | oracle: test success [95 % CI] "
+    "| best 5 km point | headroom [95 % CI] "
     "| co-design regret [95 % CI] | co-design minus best 5 km point | time | machine | command |"
 )
 #: Written before the map of missions was run (commit 56e1159 froze the missions it measures).
@@ -171,10 +172,15 @@ def landscape_row(summary: dict, folder: Path, studies: list[tuple[dict, Path]])
                      == folder.resolve()), {})  # fmt: skip
     o, b = summary["oracle"], summary["best_5km"]
     cfg = summary["config"]
-    point = lambda p: f"{p['name']} (y {p['y'][0]:.2f}, {p['y'][1]:.2f}): {p['success']:.3f} {_interval(p['ci95'])}"  # noqa: E731
+    def point(p: dict) -> str:
+        lo, hi = p["ci95"]
+        return f"{p['name']} (y {p['y'][0]:.2f}, {p['y'][1]:.2f}): {p['success']:.3f} [{lo:.3f}, {hi:.3f}]"
+
+    rates = [p["success"] for p in summary["points"]]
     cells = [
         f"`{summary['mission']}`",
         f"{len(summary['points'])} x {cfg['seeds']}",
+        f"{min(rates):.3f} to {max(rates):.3f}",
         point(o),
         point(b),
         _difference(summary["headroom"]),

@@ -177,7 +177,7 @@ def test_a_landscape_is_a_third_table_with_the_regret_of_the_study_compared_with
     run = study(tmp_path, landscape=compared, regret=regret,
                 codesign_minus_best_5km=over)  # fmt: skip
     results, _ = rebuild(tmp_path, run, folder)
-    assert "5 km 3 (y 0.86, 1.00): 0.888 [78.8, 93.8]" in results
+    assert "| 0.650 to 0.650 | 5 km 3 (y 0.86, 1.00): 0.888 [0.788, 0.938]" in results
     assert "+0.036 [-0.061, +0.142] (2 seeds)" in results and "-0.036 [-0.142, +0.061] (2 seeds)" in results
     assert "`swarmjax landscape --preset quick --mission sourced/uav1 --out " in results and "40.3 min" in results
     assert f"--landscape {folder}" in results
