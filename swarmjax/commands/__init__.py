@@ -12,3 +12,11 @@ def add_mission_argument(parser) -> None:
         metavar="NAME",
         help="a named mission: rebuilt (default), sourced, or a member of the map of missions (swarmjax missions)",
     )
+
+
+def add_preset_and_map_arguments(parser, preset_help: str = "training preset (default quick)") -> None:
+    """``--preset quick|paper`` and ``--map MAP`` (into ``map_path``), as every study command takes them."""
+    parser.add_argument("--preset", choices=("quick", "paper"), default="quick", help=preset_help)
+    parser.add_argument(
+        "--map", dest="map_path", help="compiled MAP.npz or an embedded map: buffalo (default), helsinki, kotka"
+    )

@@ -6,17 +6,14 @@ import argparse
 import sys
 
 from swarmjax.cli import progress_line
-from swarmjax.commands import add_mission_argument
+from swarmjax.commands import add_mission_argument, add_preset_and_map_arguments
 
 
 def register(sub) -> None:
     p = sub.add_parser(
         "codesign", help="run the co-design study: Pareto, training, baseline, MDPSO, evaluation, report"
     )
-    p.add_argument("--preset", choices=("quick", "paper"), default="quick", help="training preset (default quick)")
-    p.add_argument(
-        "--map", dest="map_path", help="compiled MAP.npz or an embedded map: buffalo (default), helsinki, kotka"
-    )
+    add_preset_and_map_arguments(p)
     add_mission_argument(p)
     p.add_argument("--seeds", type=int, default=3, help="training seeds per policy (default 3)")
     p.add_argument("--episodes", type=int, default=250, help="test episodes per seed and policy (default 250)")

@@ -14,15 +14,12 @@ import argparse
 import sys
 
 from swarmjax.cli import progress_line
-from swarmjax.commands import add_mission_argument
+from swarmjax.commands import add_mission_argument, add_preset_and_map_arguments
 
 
 def register(sub) -> None:
     p = sub.add_parser("landscape", help="train every design of a grid (one vmapped run) and find the oracle")
-    p.add_argument("--preset", choices=("quick", "paper"), default="quick", help="training preset (default quick)")
-    p.add_argument(
-        "--map", dest="map_path", help="compiled MAP.npz or an embedded map: buffalo (default), helsinki, kotka"
-    )
+    add_preset_and_map_arguments(p)
     add_mission_argument(p)
     p.add_argument("--grid", type=int, default=4, help="the decoder lattice is GRID x GRID points (default 4)")
     p.add_argument("--points", type=int, default=5, help="points along the 5 km curve (default 5)")

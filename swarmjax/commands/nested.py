@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from swarmjax.cli import progress_line
+from swarmjax.commands import add_preset_and_map_arguments
 
 
 def _sizes(text: str) -> tuple[int, ...]:
@@ -23,10 +24,7 @@ def register(sub) -> None:
         "nested",
         help="run the nested baseline: NSGA-II (or a GA) over morphologies, PPO trained for every design (vmapped)",
     )
-    p.add_argument("--preset", choices=("quick", "paper"), default="quick", help="study size (default quick)")
-    p.add_argument(
-        "--map", dest="map_path", help="compiled MAP.npz or an embedded map: buffalo (default), helsinki, kotka"
-    )
+    add_preset_and_map_arguments(p, "study size (default quick)")
     p.add_argument("--optimizer", choices=("nsga2", "ga"), help="outer optimiser (default nsga2)")
     p.add_argument("--population", type=int, help="designs per generation, trained in one vmap")
     p.add_argument("--generations", type=int, help="generations (the initial population is the first)")
