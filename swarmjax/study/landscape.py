@@ -29,7 +29,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
-import time
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -148,7 +147,6 @@ def _stage_train(cfg: LandscapeConfig, folder: Path, results: dict, *, progress:
     # The decoder rides along (as in the study) so the program is the study's fixed-design one.
     talents = {**talent_space(config, cfg.pareto_model), "fixed_talents": jnp.asarray(lanes)}
     seed_of_lane = np.tile(np.arange(cfg.seeds), cfg.points)
-    t0 = time.perf_counter()
     train_run(
         folder, config, map_path=cfg.map_path, seeds=cfg.lanes, devices=cfg.devices, seed=cfg.seed,
         resume=(folder / "config.json").exists(), talents=talents, seed_of_lane=seed_of_lane, progress=progress,
@@ -157,7 +155,6 @@ def _stage_train(cfg: LandscapeConfig, folder: Path, results: dict, *, progress:
         "run": str(folder),
         "lanes": cfg.lanes,
         "decisions": cfg.lanes * config.num_updates * config.batch_size,
-        "train_s": time.perf_counter() - t0,
     }
 
 
@@ -199,11 +196,11 @@ def _play_points(cfg: LandscapeConfig, results: dict, folder: Path, split: str, 
 
 
 def _stage_report(cfg: LandscapeConfig, folder: Path, results: dict) -> dict:
+    from swarmjax.figures import save_png
+
     summary = landscape_summary(cfg, results)
     root = folder.parent
     write_json(root / "landscape.json", summary)
-    from swarmjax.figures import save_png
-
     save_png(plot_landscape(summary), root / "fig_landscape.png", dpi=120)
     return {"landscape": str(root / "landscape.json"), "figure": str(root / "fig_landscape.png")}
 
