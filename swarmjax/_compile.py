@@ -16,10 +16,15 @@ that for compile time where a program's compilation costs more than its run:
 measurements behind each choice. The options apply to the programs built with
 :func:`cpu_tuned_jit`, never to the rest of a process. Other backends compile without them. An XLA
 that does not know an option compiles without it from then on.
+
+:func:`compile_seconds` counts the time this process has spent turning Python into programs
+(tracing, lowering and XLA's compilation), which is how a study splits each stage's time into
+compiling and running.
 """
 
 from __future__ import annotations
 
+import threading
 from typing import Any, Callable
 
 import jax
@@ -66,3 +71,36 @@ class cpu_tuned_jit:  # noqa: N801 - used like the jax.jit it wraps
     def lower(self, *args: Any, **kwargs: Any) -> Any:
         """The program lowered for the default backend (``.compile()`` it), options included."""
         return self._jitted(*args, **kwargs).lower(*args, **kwargs)
+
+
+#: JAX's monitoring events for the three steps from a Python function to an executable: tracing
+#: it to a jaxpr (recorded for top-level traces only, so nested ones are not counted twice),
+#: lowering that to an MLIR module, and XLA's compilation (or a persistent-cache read).
+COMPILE_EVENTS = (
+    "/jax/core/compile/jaxpr_trace_duration",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration",
+    "/jax/core/compile/backend_compile_duration",
+)
+
+_compiling = {"seconds": 0.0, "listening": False}
+_compiling_lock = threading.Lock()
+
+
+def _count_compile_event(event: str, duration_s: float, **_: Any) -> None:
+    if event in COMPILE_EVENTS:
+        with _compiling_lock:
+            _compiling["seconds"] += duration_s
+
+
+def compile_seconds() -> float:
+    """Seconds this process has spent tracing, lowering and compiling since the first call.
+
+    The first call starts the count (a listener on JAX's monitoring events), so take a reading
+    before and after the work to be split: the difference is its compile time, the rest of its
+    wall time is running.
+    """
+    with _compiling_lock:
+        if not _compiling["listening"]:
+            jax.monitoring.register_event_duration_secs_listener(_count_compile_event)
+            _compiling["listening"] = True
+        return _compiling["seconds"]

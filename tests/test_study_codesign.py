@@ -53,6 +53,10 @@ def test_report_has_the_spec_keys_and_figures(study):
     assert EVAL_KEYS <= set(report["codesign"]) and EVAL_KEYS <= set(report["fixed"])
     assert set(report["talents"]) == {"search_speed", "cruise_speed_mps", "range_m"}
     assert TIMING_KEYS <= set(report["timings_s"])
+    # Every stage's compile time is counted, and is a part of its time; training compiles.
+    compiling = report["compile_s"]
+    assert set(compiling) == set(report["timings_s"]) and compiling["train_codesign"] > 0
+    assert all(0 <= compiling[k] <= report["timings_s"][k] for k in compiling)
     assert set(report["morphology"]) >= {"arm_length_m", "propeller_diameter_in", "payload_kg"}
     for name in report["figures"].values():
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
@@ -99,7 +103,7 @@ class Killed(BaseException):
 def _without_timings(report: dict) -> dict:
     timed = ("training time", "whole study")
     rows = [row for row in report["against_paper"] if not row["quantity"].startswith(timed)]
-    return {k: v for k, v in report.items() if k != "timings_s"} | {"against_paper": rows}
+    return {k: v for k, v in report.items() if k not in ("timings_s", "compile_s")} | {"against_paper": rows}
 
 
 def test_a_study_killed_at_random_points_and_rerun_writes_the_same_report(study, tmp_path, monkeypatch):

@@ -75,3 +75,23 @@ def test_a_killed_stage_counts_the_time_up_to_its_last_write(tmp_path):
     assert earlier == pytest.approx(40.0, abs=0.5)
     assert 40.0 <= res["t"]["seconds"] < 45.0 and "over 2 attempts" in lines[-1]
     assert json.loads((tmp_path / "t" / "done.json").read_text()) == res["t"]
+
+
+def test_a_stage_splits_its_time_into_compiling_and_running(tmp_path):
+    import jax
+    import jax.numpy as jnp
+
+    def compiles(folder, results):
+        # A program of a shape nothing else in the process compiles, so it is traced and compiled here.
+        jax.jit(lambda x: jnp.tanh(x) @ x.T)(jnp.ones((7, 13))).block_until_ready()
+        return {}
+
+    def runs_only(folder, results):
+        sum(range(10**6))
+        return {}
+
+    res = run_stages(
+        tmp_path, [Stage("compiles", "C", compiles), Stage("runs", "R", runs_only)], {}, log=lambda s: None
+    )
+    assert 0 < res["compiles"]["compile_seconds"] <= res["compiles"]["seconds"]
+    assert res["runs"]["compile_seconds"] == 0 and res["runs"]["seconds"] > 0

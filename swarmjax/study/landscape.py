@@ -257,6 +257,7 @@ def landscape_summary(cfg: LandscapeConfig, results: dict) -> dict[str, Any]:
         "tested_on": f"test bank, {cfg.episodes} episodes per seed (key PRNGKey(seed + {TEST_KEY_OFFSET}))",
         "outcomes": results["evaluate"]["outcomes"],
         "timings_s": {k: float(results[k]["seconds"]) for k in ("train", "select", "evaluate")},
+        "compile_s": {k: results[k].get("compile_seconds") for k in ("train", "select", "evaluate")},
         "device": device_info(),
     }  # fmt: skip
 

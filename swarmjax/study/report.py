@@ -18,6 +18,7 @@ from swarmjax.study import paper
 from swarmjax.study.critical_path import critical_path_markdown, plot_critical_path
 from swarmjax.study.evaluate import paired_difference
 from swarmjax.study.intervals import StratifiedBootstrap, read_outcomes
+from swarmjax.study.stages import BOOKKEEPING
 
 #: Test metrics drawn in the results figure (paper Fig. 9): key, label.
 TEST_PANELS = (
@@ -358,8 +359,12 @@ def write_report(root: Path, cfg, results: dict[str, Any], landscape: str | Path
     stages = ("pareto", "sensitivity", "train_codesign", "train_fixed", "finalize", "evaluate")
     timings = {k: float(results[k]["seconds"]) for k in stages}
     timings["total"] = float(sum(timings.values()))
+    # A stage finished by an older swarmjax has no compile count.
+    compiling = {k: results[k].get("compile_seconds") for k in stages}
+    known = [v for v in compiling.values() if v is not None]
+    compiling["total"] = float(sum(known)) if len(known) == len(stages) else None
     device = device_info()
-    kept = ("selection", "figure", "outcomes", "seconds")
+    kept = ("selection", "figure", "outcomes", *BOOKKEEPING)
     sensitivity = {k: v for k, v in results["sensitivity"].items() if k not in kept}
     comparison = paired_comparison(ev, read_outcomes(results["evaluate"]["outcomes"]))
     report = {
@@ -375,6 +380,7 @@ def write_report(root: Path, cfg, results: dict[str, Any], landscape: str | Path
         "fixed_morphology": fin["fixed"]["design"],
         "finalize_error": {k: fin[k]["error"] for k in fin},
         "timings_s": timings,
+        "compile_s": compiling,
         "paper_timings_s": paper.STAGE_SECONDS,
         "training": {mode: _training_totals(root / f"train_{mode}") for mode in ("codesign", "fixed")},
         "figures": figures,
@@ -568,10 +574,11 @@ def _markdown(r: dict, results: dict) -> str:
         "",
         "## Cost",
         "",
-        "| stage | swarmjax (this machine) | paper (workstation + RTX 3080 Ti) |",
-        "|---|---|---|",
+        "| stage | swarmjax (this machine) | of which compiling | paper (workstation + RTX 3080 Ti) |",
+        "|---|---|---|---|",
     ]
     ts, ps = r["timings_s"], r["paper_timings_s"]
+    compiling = r.get("compile_s") or {}
     rows = (
         ("talent Pareto (NSGA-II + model)", "pareto", "pareto"),
         ("talent sensitivity (greedy)", "sensitivity", None),
@@ -583,7 +590,9 @@ def _markdown(r: dict, results: dict) -> str:
     )
     for label, ours, theirs in rows:
         theirs_text = duration_text(ps[theirs]) if theirs else "not reported"
-        lines.append(f"| {label} | {duration_text(ts[ours])} | {theirs_text} |")
+        compiled = compiling.get(ours)
+        compiled_text = "not counted" if compiled is None else duration_text(compiled)
+        lines.append(f"| {label} | {duration_text(ts[ours])} | {compiled_text} | {theirs_text} |")
     lines += ["", "## Against the paper", "", "| | paper | swarmjax |", "|---|---|---|"]
     lines += [f"| {row['quantity']} | {row['paper']} | {row['swarmjax']} |" for row in r["against_paper"]]
     lines.append("")

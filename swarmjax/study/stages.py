@@ -9,7 +9,9 @@ what earlier stages wrote stays where it is.
 A stage's ``seconds`` count every attempt at it, so a study killed and re-run reports what its
 results cost, not only the last attempt: each attempt notes its start in ``<stage>/attempt.json``,
 and a later attempt credits the earlier one with the time up to the last file it wrote (the work
-it kept; what it did after its last write is redone and counted once).
+it kept; what it did after its last write is redone and counted once). ``compile_seconds`` is the
+part of the last attempt spent tracing and compiling (:func:`swarmjax._compile.compile_seconds`);
+the rest of ``seconds`` is running.
 """
 
 from __future__ import annotations
@@ -20,10 +22,14 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from swarmjax._compile import compile_seconds
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import write_json
 
 ATTEMPT = "attempt.json"
+
+#: What :func:`run_stages` adds to every stage's summary: its cost, not its results.
+BOOKKEEPING = ("seconds", "compile_seconds", "earlier_attempts_s")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +51,8 @@ def run_stages(
     *,
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
-    """Run ``stages`` in order under ``out``; returns ``{stage: summary}`` with ``seconds`` each.
+    """Run ``stages`` in order under ``out``; returns ``{stage: summary}`` with ``seconds`` and
+    ``compile_seconds`` each.
 
     Raises:
         SwarmjaxError: ``out`` holds a study with another configuration, or a stage met bad input.
@@ -75,7 +82,7 @@ def run_stages(
         log(f"{prefix} ...")
         folder.mkdir(parents=True, exist_ok=True)
         earlier = _start_attempt(folder)
-        t0 = time.perf_counter()
+        t0, compiled0 = time.perf_counter(), compile_seconds()
         try:
             summary = stage.run(folder, results)
         except SwarmjaxError as err:
@@ -84,7 +91,9 @@ def run_stages(
             # A bug, not bad input: it keeps its type and traceback, and says which stage broke.
             err.add_note(f"in stage {stage.name!r} of the study in {root} (earlier stages are kept)")
             raise
-        summary = dict(summary, seconds=time.perf_counter() - t0 + sum(earlier))
+        summary = dict(
+            summary, seconds=time.perf_counter() - t0 + sum(earlier), compile_seconds=compile_seconds() - compiled0
+        )
         if earlier:
             summary["earlier_attempts_s"] = earlier
         write_json(done, summary)
