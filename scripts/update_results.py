@@ -342,6 +342,27 @@ def bench_row(result: dict) -> str:
     return f"| {bench_name(result)} | {bench_summary(result)} | {machine} | `{bench_command(result)}` |"
 
 
+STAGES_HEADER = "| stage | seconds | of which compiling |"
+
+
+def stages_section(report: dict, folder: Path) -> str:
+    """A co-design study's stages with their seconds and the part spent compiling (``compile_s``)."""
+    compiling = report.get("compile_s") or {}
+    config = report.get("config", {})
+    command = f"SWARMJAX_CACHE_DIR=off swarmjax codesign --preset {config.get('preset', 'quick')} --out {folder}"
+    rows = [
+        f"| {stage} | {seconds:.1f} | {'n/a' if compiling.get(stage) is None else f'{compiling[stage]:.1f}'} |"
+        for stage, seconds in report["timings_s"].items()
+    ]
+    rule = "|" + "---|" * STAGES_HEADER.count(" | ") + "---|"
+    intro = (
+        f"The main job's stages (`{command}`, a cold start: no compilation cache), on "
+        f"{report.get('device', {}).get('summary', 'n/a')}; compiling is tracing, lowering and XLA's "
+        "compilation (`report.json`'s `compile_s`)."
+    )
+    return "\n".join(["", "## The main job, stage by stage", "", intro, "", STAGES_HEADER, rule, *rows, ""])
+
+
 def page(title: str, intro: str, header: str, rows: list[str], rebuilt_by: str) -> str:
     rule = "|" + "---|" * header.count(" | ") + "---|"
     empty = [] if rows else ["", "No output given: the table fills when this script is run on some."]
@@ -405,13 +426,18 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("inputs", nargs="*", type=Path, help="study folders (report.json) and bench --json files")
     parser.add_argument("--docs", type=Path, default=DOCS, help="folder of results.md and benchmarks.md")
+    parser.add_argument(
+        "--stages", type=Path, help="a co-design study folder whose stage timings go into benchmarks.md"
+    )
     args = parser.parse_args(argv)
     try:
         studies, benches, maps, landscapes = read_inputs(args.inputs)
+        stages = None if args.stages is None else json.loads((args.stages / "report.json").read_text())
     except (OSError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    rebuilt_by = shlex.join(["python", "scripts/update_results.py", *map(str, args.inputs)])
+    stages_flag = [] if args.stages is None else ["--stages", str(args.stages)]
+    rebuilt_by = shlex.join(["python", "scripts/update_results.py", *map(str, args.inputs), *stages_flag])
     results = page(
         "Results",
         "One row per study: test-bank success rates with their 95 % intervals, a stratified bootstrap over "
@@ -430,11 +456,15 @@ def main(argv: list[str] | None = None) -> int:
         [bench_row(result) for result in benches],
         rebuilt_by,
     )
+    if stages is not None:
+        benchmarks += stages_section(stages, args.stages)
     results += "".join("\n" + missions_section(m) for m in maps)
     if landscapes:
         results += "\n" + landscapes_section(landscapes, studies)
     args.docs.mkdir(parents=True, exist_ok=True)
-    pages = (("results.md", results, studies or maps or landscapes), ("benchmarks.md", benchmarks, benches))
+    pages = (
+        ("results.md", results, studies or maps or landscapes), ("benchmarks.md", benchmarks, benches or stages)
+    )
     for name, text, given in pages:
         if given or not (args.docs / name).exists():
             (args.docs / name).write_text(text)

@@ -181,3 +181,16 @@ def test_a_landscape_is_a_third_table_with_the_regret_of_the_study_compared_with
     assert "+0.036 [-0.061, +0.142] (2 seeds)" in results and "-0.036 [-0.142, +0.061] (2 seeds)" in results
     assert "`swarmjax landscape --preset quick --mission sourced/uav1 --out " in results and "40.3 min" in results
     assert f"--landscape {folder}" in results
+
+
+def test_a_studys_stages_become_the_bench_pages_stage_table_and_leave_the_results_page_alone(tmp_path):
+    folder = study(tmp_path, timings_s={"pareto": 5.0, "train_codesign": 90.0, "total": 95.0},
+                   compile_s={"pareto": 4.5, "train_codesign": None, "total": None})  # fmt: skip
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "results.md").write_text("kept")
+    assert update_results.main(["--stages", str(folder), "--docs", str(docs)]) == 0
+    benchmarks = (docs / "benchmarks.md").read_text()
+    assert "| pareto | 5.0 | 4.5 |" in benchmarks and "| train_codesign | 90.0 | n/a |" in benchmarks
+    assert f"SWARMJAX_CACHE_DIR=off swarmjax codesign --preset quick --out {folder}" in benchmarks
+    assert f"--stages {folder}" in benchmarks and (docs / "results.md").read_text() == "kept"

@@ -12,14 +12,22 @@ import jax
 
 
 def cpu_model() -> str:
+    """The host CPU's name, with its family and model numbers where the OS gives them: a virtual
+    machine may name every generation alike (``AMD EPYC``), and the numbers tell them apart."""
+    fields: dict[str, str] = {}
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
+                key, _, value = line.partition(":")
+                fields.setdefault(key.strip(), value.strip())
+                if not line.strip():
+                    break  # the first processor is enough
     except OSError:
         pass
-    return platform.processor() or platform.machine()
+    name = fields.get("model name") or platform.processor() or platform.machine()
+    if "cpu family" in fields and "model" in fields:
+        name += f" (family {fields['cpu family']}, model {fields['model']})"
+    return name
 
 
 def device_info() -> dict[str, Any]:
