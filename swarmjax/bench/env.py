@@ -17,12 +17,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax.bench.common import device_info, timed
+from swarmjax.bench.common import block, device_info, timed
 from swarmjax.devices import use_devices
 from swarmjax.errors import SwarmjaxError
 
 DEFAULT_BATCHES = (1, 4, 16, 64, 256, 1024, 4096, 16384)
 DEFAULT_MAP_SIZES = (64, 128, 256, 512)
+
+#: The parts ``step``'s time is split into by :func:`profile`.
+STEP_PARTS = ("action_masks", "observation", "tick_loop_and_order")
 
 
 def add_arguments(parser) -> None:
@@ -39,6 +42,10 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument(
         "--devices", type=int, default=1, help="devices to split each batch over (on a CPU: host devices, one per core)"
+    )
+    parser.add_argument(
+        "--profile", action="store_true",
+        help="also time the parts of a decision (masks, observation, scenario draws, resets) at the best batch",
     )
 
 
@@ -114,6 +121,66 @@ def measure(city, config, batch: int, steps: int, repeat: int, devices: list | N
     }
 
 
+def profile(city, config, batch: int, repeat: int, warm_steps: int = 8) -> dict:
+    """Where a decision's time goes: each part of ``step`` timed as a program of its own, on one
+    device, over the same ``batch`` of mid-episode states (``warm_steps`` random decisions in).
+
+    Returns ``{"us_per_env": {part: microseconds per environment}, "share_of_step": {...}}``. The
+    parts: ``step`` (a whole decision: the order, the tick loop until the next decision, its action
+    masks and observation), ``action_masks`` and ``observation`` (as ``step`` computes them at its
+    end), ``tick_loop_and_order`` (``step`` less those two, derived), and what an auto-reset adds
+    when an episode ends: ``scenario_draw`` (the generator) and ``reset`` (a draw plus the first
+    tick loop and observation). Programs timed alone fuse less than inside ``step``, so the shares
+    are a map of the cost, not an exact split.
+    """
+    from swarmjax.env import dynamics, random_policy
+    from swarmjax.env.make import make
+    from swarmjax.env.observe import observe
+
+    env = make(city, "train", config=config)[0]
+    cfg, params = env.config, env.default_params()
+    k_reset, k_walk, k_act, k_draw = jax.random.split(jax.random.key(1), 4)
+    resets = jax.random.split(k_reset, batch)
+
+    @jax.jit
+    def walk(keys):
+        state, ts = jax.vmap(env.reset, in_axes=(0, None))(keys, params)
+
+        def body(carry, key):
+            state, ts = carry
+            action = jax.vmap(random_policy)(jax.random.split(key, batch), ts.observation)
+            return jax.vmap(env.step)(state, action), None
+
+        return jax.lax.scan(body, (state, ts), jax.random.split(k_walk, warm_steps))[0]
+
+    state, ts = walk(resets)
+    action = jax.jit(jax.vmap(random_policy))(jax.random.split(k_act, batch), ts.observation)
+
+    def masks_of(s):
+        return dynamics.action_masks(cfg, s.scenario, s.platoons, s.search)
+
+    masks = jax.jit(jax.vmap(masks_of))(state)
+    parts = {
+        "step": (jax.vmap(env.step), (state, action)),
+        "action_masks": (jax.vmap(masks_of), (state,)),
+        "observation": (jax.vmap(lambda s, m: observe(cfg, env.city, s, m)), (state, masks)),
+        "scenario_draw": (jax.vmap(env.generator), (jax.random.split(k_draw, batch),)),
+        "reset": (jax.vmap(env.reset, in_axes=(0, None)), (resets, params)),
+    }
+    us = {}
+    for name, (fn, args) in parts.items():
+        program = jax.jit(fn)
+        block(program(*args))  # compiles
+        seconds, _ = timed(lambda program=program, args=args: program(*args), repeat=repeat)
+        us[name] = 1e6 * seconds / batch
+    us["tick_loop_and_order"] = us["step"] - us["action_masks"] - us["observation"]
+    return {
+        "batch": batch,
+        "us_per_env": us,
+        "share_of_step": {name: us[name] / us["step"] for name in STEP_PARTS},
+    }
+
+
 def sequential(city, config, steps: int) -> dict:
     """Random valid actions through the Gymnasium adapter, one environment, from Python."""
     from swarmjax.env.gym import SwarmGymEnv
@@ -160,6 +227,11 @@ def run(args) -> dict:
         if not args.json:
             print(f"N_max {n:4d} ({pcity.n_nodes} nodes), batch {args.map_batch}: {row['steps_per_s']:9.0f} steps/s, "
                   f"{row['state_bytes_per_env']} B state/env", flush=True)
+    if args.profile:
+        result_profile = profile(city, config, best["batch"], args.repeat)
+        if not args.json:
+            parts = ", ".join(f"{name} {us:.1f}" for name, us in result_profile["us_per_env"].items())
+            print(f"profile at batch {best['batch']} (microseconds per environment): {parts}", flush=True)
     result = {
         "rows": rows,
         "sequential": seq,
@@ -171,6 +243,8 @@ def run(args) -> dict:
         "devices": len(devices),
         "device": device_info(),
     }
+    if args.profile:
+        result["profile"] = result_profile
     if not args.json:
         print(f"sequential (Gymnasium, one env): {seq['steps_per_s']:.0f} steps/s; best batch {best['batch']}: "
               f"{best['steps_per_s']:.0f} steps/s = {result['speedup']:.0f}x on {result['device']['summary']}")
