@@ -128,10 +128,12 @@ def profile(city, config, batch: int, repeat: int, warm_steps: int = 8) -> dict:
     Returns ``{"us_per_env": {part: microseconds per environment}, "share_of_step": {...}}``. The
     parts: ``step`` (a whole decision: the order, the tick loop until the next decision, its action
     masks and observation), ``action_masks`` and ``observation`` (as ``step`` computes them at its
-    end), ``tick_loop_and_order`` (``step`` less those two, derived), and what an auto-reset adds
-    when an episode ends: ``scenario_draw`` (the generator) and ``reset`` (a draw plus the first
-    tick loop and observation). Programs timed alone fuse less than inside ``step``, so the shares
-    are a map of the cost, not an exact split.
+    end), ``tick_loop_and_order`` (``step`` less those two, derived), and what the auto-reset adds:
+    ``reset`` (a scenario draw, the first tick loop and observation) and, within it,
+    ``scenario_draw`` (the generator). :class:`~swarmjax.env.wrappers.AutoResetWrapper` computes a
+    reset for every environment at every step and keeps it where the episode ended, so a rollout
+    pays ``step + reset`` per decision. Programs timed alone fuse less than inside a rollout, so
+    the shares are a map of the cost, not an exact split.
     """
     from swarmjax.env import dynamics, random_policy
     from swarmjax.env.make import make
@@ -142,35 +144,27 @@ def profile(city, config, batch: int, repeat: int, warm_steps: int = 8) -> dict:
     k_reset, k_walk, k_act, k_draw = jax.random.split(jax.random.key(1), 4)
     resets = jax.random.split(k_reset, batch)
 
-    @jax.jit
-    def walk(keys):
-        state, ts = jax.vmap(env.reset, in_axes=(0, None))(keys, params)
-
-        def body(carry, key):
-            state, ts = carry
-            action = jax.vmap(random_policy)(jax.random.split(key, batch), ts.observation)
-            return jax.vmap(env.step)(state, action), None
-
-        return jax.lax.scan(body, (state, ts), jax.random.split(k_walk, warm_steps))[0]
-
-    state, ts = walk(resets)
-    action = jax.jit(jax.vmap(random_policy))(jax.random.split(k_act, batch), ts.observation)
-
     def masks_of(s):
         return dynamics.action_masks(cfg, s.scenario, s.platoons, s.search)
 
-    masks = jax.jit(jax.vmap(masks_of))(state)
+    reset, step = jax.jit(jax.vmap(env.reset, in_axes=(0, None))), jax.jit(jax.vmap(env.step))
+    act = jax.jit(lambda k, obs: jax.vmap(random_policy)(jax.random.split(k, batch), obs))
+    masks_program = jax.jit(jax.vmap(masks_of))
+    # The walk to mid-episode runs the timed programs themselves, so it compiles nothing of its own.
+    state, ts = reset(resets, params)
+    for key in jax.random.split(k_walk, warm_steps):
+        state, ts = step(state, act(key, ts.observation))
+    action, masks = act(k_act, ts.observation), masks_program(state)
     parts = {
-        "step": (jax.vmap(env.step), (state, action)),
-        "action_masks": (jax.vmap(masks_of), (state,)),
-        "observation": (jax.vmap(lambda s, m: observe(cfg, env.city, s, m)), (state, masks)),
-        "scenario_draw": (jax.vmap(env.generator), (jax.random.split(k_draw, batch),)),
-        "reset": (jax.vmap(env.reset, in_axes=(0, None)), (resets, params)),
+        "step": (step, (state, action)),
+        "action_masks": (masks_program, (state,)),
+        "observation": (jax.jit(jax.vmap(lambda s, m: observe(cfg, env.city, s, m))), (state, masks)),
+        "scenario_draw": (jax.jit(jax.vmap(env.generator)), (jax.random.split(k_draw, batch),)),
+        "reset": (reset, (resets, params)),
     }
     us = {}
-    for name, (fn, args) in parts.items():
-        program = jax.jit(fn)
-        block(program(*args))  # compiles
+    for name, (program, args) in parts.items():
+        block(program(*args))  # compiled, or warm
         seconds, _ = timed(lambda program=program, args=args: program(*args), repeat=repeat)
         us[name] = 1e6 * seconds / batch
     us["tick_loop_and_order"] = us["step"] - us["action_masks"] - us["observation"]
