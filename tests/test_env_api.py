@@ -11,7 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from swarmjax.env import EnvConfig, SwarmEnv, dynamics, greedy_policy
+from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv, dynamics, greedy_policy
+from swarmjax.env.wrappers import reset_width
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import sample_bank
 from swarmjax.scenario.generator import BankGenerator, ScenarioRanges
@@ -109,3 +110,29 @@ def test_specs_match_observations(setup):
         assert s.shape == x.shape and jnp.dtype(s.dtype) == x.dtype, s.name
     assert env.action_spec().num_values == env.num_actions == 3 * env.config.n_bld
     assert ts.first() and bool(jnp.any(ts.observation.action_mask))
+
+
+def test_the_batched_auto_reset_resets_what_each_environment_resets_alone(setup):
+    # Twelve environments from one key end their episodes at the same step, more than one
+    # gather of the batched reset takes (`reset_width`), so its loop runs several times.
+    env = setup[0]
+    auto = AutoResetWrapper(env)
+    keys = jnp.concatenate([jnp.broadcast_to(jax.random.key(3), (12,)), jax.random.split(jax.random.key(4), 8)])
+    params = env.default_params()
+    assert reset_width(len(keys)) < 12
+    step_one, step_all = jax.jit(auto.step), jax.jit(jax.vmap(auto.step))
+    batch, ts = jax.jit(jax.vmap(auto.reset, in_axes=(0, None)))(keys, params)
+    reset_one = jax.jit(auto.reset)
+    alone = [reset_one(k, params) for k in keys]
+    policy = jax.vmap(greedy_policy, in_axes=(None, 0))
+    ended = 0
+    for _ in range(40):
+        batch, ts = step_all(batch, policy(None, ts.observation))
+        ended += int(ts.last().sum())
+        alone = [step_one(s, greedy_policy(None, t.observation)) for s, t in alone]
+    assert ended > 12  # the twelve ended together, and others ended too
+    for i, (state, t) in enumerate(alone):  # exactly: the same ticks, keys and floats
+        for a, b in zip(jax.tree.leaves((state, t.observation)), jax.tree.leaves((batch, ts.observation))):
+            if jnp.issubdtype(a.dtype, jax.dtypes.prng_key):
+                a, b = jax.random.key_data(a), jax.random.key_data(b)
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[i])

@@ -1,9 +1,12 @@
 """Wrappers for training loops: auto-reset (Jumanji semantics) and running episode statistics.
 
-Under ``vmap`` both branches of a reset run for every environment at every step, so the auto-reset
-costs one ``reset`` per step: cheap with a :class:`~swarmjax.scenario.generator.BankGenerator`
-(a gather), but a Floyd-Warshall per step with a
-:class:`~swarmjax.scenario.generator.ScenarioSampler`. For training on fresh scenarios, draw a
+A plain ``vmap`` of a conditional reset runs the reset for every environment at every step (a
+select keeps it where the episode ended). Under ``vmap`` the auto-reset instead resets only the
+environments whose episode ended, gathered a few at a time into a narrower batch and scattered
+back (a ``custom_vmap`` rule, :func:`_reset_ended`), so a step in which no episode ends resets
+nothing; each environment gets exactly the reset it gets alone. A reset is still a scenario draw:
+cheap with a :class:`~swarmjax.scenario.generator.BankGenerator` (a gather), a Floyd-Warshall with
+a :class:`~swarmjax.scenario.generator.ScenarioSampler`; for training on fresh scenarios, draw a
 large bank once (:func:`swarmjax.scenario.banks.sample_bank`) and wrap it in a ``BankGenerator``.
 """
 
@@ -43,9 +46,52 @@ class AutoResetWrapper:
         state, ts = self.env.step(state, action)
         key, sub = jax.random.split(state.key)
         params = reset_params if reset_params is not None else EnvParams(talents=state.talents)
-        fresh, fresh_ts = self.env.reset(sub, params)
-        state = _select(ts.last(), fresh, state.replace(key=key))
-        return state, ts.replace(observation=_select(ts.last(), fresh_ts.observation, ts.observation))
+        state, observation = _reset_ended(self.env, ts.last(), sub, params, state.replace(key=key), ts.observation)
+        return state, ts.replace(observation=observation)
+
+
+def reset_width(batch: int) -> int:
+    """Environments reset together by the batched auto-reset (:func:`_reset_ended`): episodes end
+    in about one decision in twenty, so a sixteenth of the batch is most steps' endings at once."""
+    return max(8, batch // 16)
+
+
+def _reset_ended(env: SwarmEnv, ended, key, params: EnvParams, state: State, observation):
+    """``(state, observation)``, replaced by ``env.reset(key, params)``'s where ``ended``."""
+
+    @jax.custom_batching.custom_vmap
+    def reset_where(ended, key, params, state, observation):
+        fresh, fresh_ts = env.reset(key, params)
+        return _select(ended, fresh, state), _select(ended, fresh_ts.observation, observation)
+
+    @reset_where.def_vmap
+    def reset_batch(batch, in_batched, ended, key, params, state, observation):
+        args = jax.tree.map(
+            lambda x, b: x if b else jnp.broadcast_to(x, (batch, *jnp.shape(x))),
+            (ended, key, params, state, observation), tuple(in_batched),
+        )
+        ended, key, params, state, observation = args
+        width = min(batch, reset_width(batch))
+
+        def body(carry):
+            state, observation, todo = carry
+            # The next `width` environments still to reset; slots past the last one point at
+            # index `batch`, whose writes are dropped (their reset is computed on a real lane).
+            idx = jnp.nonzero(todo, size=width, fill_value=batch)[0]
+            lane = jnp.minimum(idx, batch - 1)
+            fresh, fresh_ts = jax.vmap(env.reset)(key[lane], jax.tree.map(lambda x: x[lane], params))
+            put = lambda old, new: old.at[idx].set(new, mode="drop")  # noqa: E731
+            return (
+                jax.tree.map(put, state, fresh),
+                jax.tree.map(put, observation, fresh_ts.observation),
+                todo.at[idx].set(False, mode="drop"),
+            )
+
+        state, observation, _ = jax.lax.while_loop(lambda c: jnp.any(c[2]), body, (state, observation, ended))
+        out = (state, observation)
+        return out, jax.tree.map(lambda _: True, out)
+
+    return reset_where(ended, key, params, state, observation)
 
 
 @struct.dataclass
