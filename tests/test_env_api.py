@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv, dynamics, greedy_policy
+from swarmjax.env import wrappers
 from swarmjax.env.wrappers import reset_width
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import sample_bank
@@ -112,9 +113,10 @@ def test_specs_match_observations(setup):
     assert ts.first() and bool(jnp.any(ts.observation.action_mask))
 
 
-def test_the_batched_auto_reset_resets_what_each_environment_resets_alone(setup):
+def test_the_batched_auto_reset_resets_what_each_environment_resets_alone(setup, monkeypatch):
     # Twelve environments from one key end their episodes at the same step, more than one
     # gather of the batched reset takes (`reset_width`), so its loop runs several times.
+    monkeypatch.setattr(wrappers, "COMPACT_RESET_MIN_BATCH", 1)  # the compact reset at this small batch
     env = setup[0]
     auto = AutoResetWrapper(env)
     keys = jnp.concatenate([jnp.broadcast_to(jax.random.key(3), (12,)), jax.random.split(jax.random.key(4), 8)])

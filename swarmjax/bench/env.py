@@ -128,12 +128,11 @@ def profile(city, config, batch: int, repeat: int, warm_steps: int = 8) -> dict:
     Returns ``{"us_per_env": {part: microseconds per environment}, "share_of_step": {...}}``. The
     parts: ``step`` (a whole decision: the order, the tick loop until the next decision, its action
     masks and observation), ``action_masks`` and ``observation`` (as ``step`` computes them at its
-    end), ``tick_loop_and_order`` (``step`` less those two, derived), and what the auto-reset adds:
-    ``reset`` (a scenario draw, the first tick loop and observation) and, within it,
-    ``scenario_draw`` (the generator). :class:`~swarmjax.env.wrappers.AutoResetWrapper` computes a
-    reset for every environment at every step and keeps it where the episode ended, so a rollout
-    pays ``step + reset`` per decision. Programs timed alone fuse less than inside a rollout, so
-    the shares are a map of the cost, not an exact split.
+    end), ``tick_loop_and_order`` (``step`` less those two, derived), and what an episode's end
+    adds: ``reset`` (a scenario draw, the first tick loop and observation) and, within it,
+    ``scenario_draw`` (the generator); :class:`~swarmjax.env.wrappers.AutoResetWrapper` pays it
+    for the environments whose episode ended. Programs timed alone fuse less than inside a
+    rollout, so the shares are a map of the cost, not an exact split.
     """
     from swarmjax.env import dynamics, random_policy
     from swarmjax.env.make import make

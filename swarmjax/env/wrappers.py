@@ -1,10 +1,11 @@
 """Wrappers for training loops: auto-reset (Jumanji semantics) and running episode statistics.
 
 A plain ``vmap`` of a conditional reset runs the reset for every environment at every step (a
-select keeps it where the episode ended). Under ``vmap`` the auto-reset instead resets only the
-environments whose episode ended, gathered a few at a time into a narrower batch and scattered
-back (a ``custom_vmap`` rule, :func:`_reset_ended`), so a step in which no episode ends resets
-nothing; each environment gets exactly the reset it gets alone. A reset is still a scenario draw:
+select keeps it where the episode ended). Under ``vmap`` of :data:`COMPACT_RESET_MIN_BATCH` or
+more environments the auto-reset instead resets only the environments whose episode ended,
+gathered a few at a time into a narrower batch and scattered back (a ``custom_vmap`` rule,
+:func:`_reset_ended`), so a step in which no episode ends resets nothing; each environment gets
+exactly the reset it gets alone. A reset is still a scenario draw:
 cheap with a :class:`~swarmjax.scenario.generator.BankGenerator` (a gather), a Floyd-Warshall with
 a :class:`~swarmjax.scenario.generator.ScenarioSampler`; for training on fresh scenarios, draw a
 large bank once (:func:`swarmjax.scenario.banks.sample_bank`) and wrap it in a ``BankGenerator``.
@@ -50,6 +51,12 @@ class AutoResetWrapper:
         return state, ts.replace(observation=observation)
 
 
+#: Batches smaller than this reset every environment and select (the plain ``vmap``): the compact
+#: reset's gathers, scatters and loop made the training chunk's program compile about a third
+#: slower, while its saving was measured only on the larger batches of ``swarmjax bench env``.
+COMPACT_RESET_MIN_BATCH = 256
+
+
 def reset_width(batch: int) -> int:
     """Environments reset together by the batched auto-reset (:func:`_reset_ended`): episodes end
     in about one decision in twenty, so a sixteenth of the batch is most steps' endings at once."""
@@ -59,10 +66,11 @@ def reset_width(batch: int) -> int:
 def _reset_ended(env: SwarmEnv, ended, key, params: EnvParams, state: State, observation):
     """``(state, observation)``, replaced by ``env.reset(key, params)``'s where ``ended``."""
 
-    @jax.custom_batching.custom_vmap
-    def reset_where(ended, key, params, state, observation):
+    def reset_and_select(ended, key, params, state, observation):
         fresh, fresh_ts = env.reset(key, params)
         return _select(ended, fresh, state), _select(ended, fresh_ts.observation, observation)
+
+    reset_where = jax.custom_batching.custom_vmap(reset_and_select)
 
     @reset_where.def_vmap
     def reset_batch(batch, in_batched, ended, key, params, state, observation):
@@ -71,6 +79,9 @@ def _reset_ended(env: SwarmEnv, ended, key, params: EnvParams, state: State, obs
             (ended, key, params, state, observation), tuple(in_batched),
         )
         ended, key, params, state, observation = args
+        if batch < COMPACT_RESET_MIN_BATCH:
+            out = jax.vmap(reset_and_select)(*args)
+            return out, jax.tree.map(lambda _: True, out)
         width = min(batch, reset_width(batch))
 
         def body(carry):
