@@ -28,6 +28,7 @@ import threading
 from typing import Any, Callable
 
 import jax
+import numpy as np
 
 #: XLA's YNNPACK library for the matmuls, elementwise ops and reductions it supports (off by default).
 YNNPACK_FUSIONS = ",".join(f"LIBRARY_FUSION_TYPE_{kind}" for kind in ("DOT", "ELTWISE", "REDUCE"))
@@ -104,3 +105,13 @@ def compile_seconds() -> float:
             jax.monitoring.register_event_duration_secs_listener(_count_compile_event)
             _compiling["listening"] = True
         return _compiling["seconds"]
+
+
+def device_array(x: Any, dtype: Any = None) -> jax.Array:
+    """Host data ``x`` as an uncommitted array on the default device, compiling nothing.
+
+    ``jnp.asarray`` of a NumPy array compiles a small copy program for every new shape and dtype
+    (tens of milliseconds each, hundreds of them in a study's bookkeeping); ``jax.device_put`` of
+    the NumPy array transfers it as it is. For host code only: under ``jit`` use ``jnp.asarray``.
+    """
+    return jax.device_put(np.asarray(x, dtype))

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from swarmjax._compile import cpu_tuned_jit
+from swarmjax._compile import compile_seconds, cpu_tuned_jit, device_array
 
 
 def test_works_inside_eval_shape_and_an_outer_jit():
@@ -44,3 +44,13 @@ def test_other_errors_are_not_swallowed():
     with pytest.raises(TypeError):
         fn(jnp.ones(4))
     assert fn._tuned is not None
+
+
+def test_device_array_puts_host_data_on_the_device_without_compiling():
+    # A shape and dtype that no other program of the test session has, so nothing could be reused.
+    host = np.arange(13 * 3, dtype=np.int16).reshape(13, 3)
+    before = compile_seconds()
+    on_device = device_array(host, np.float32)
+    assert compile_seconds() == before
+    assert on_device.dtype == np.float32 and not on_device.committed  # like a fresh jnp array
+    np.testing.assert_array_equal(on_device, host.astype(np.float32))

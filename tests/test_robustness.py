@@ -18,10 +18,12 @@ import sys
 import time
 from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 from test_cli_train import SEEDS, TINY
 
+from swarmjax._compile import compile_seconds
 from swarmjax.cli import main
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import dumps, io_errors
@@ -77,6 +79,19 @@ def same_run(a: Path, b: Path) -> None:
 def errors(capsys) -> list[str]:
     """The ``error:`` lines written to stderr since the last call."""
     return [line for line in capsys.readouterr().err.splitlines() if line.startswith("error: ")]
+
+
+def test_saving_and_restoring_a_checkpoint_compiles_nothing(tmp_path):
+    # Shapes and dtypes no other test uses, so no program of theirs could be reused here.
+    state = {"w": jax.device_put(np.ones((3, 7), np.float32)), "n": jax.device_put(np.arange(5, dtype=np.int32))}
+    store, like = CheckpointStore(tmp_path / "checkpoints"), jax.eval_shape(lambda: state)
+    before = compile_seconds()
+    store.save(1, state)
+    restored = store.restore(like)
+    assert compile_seconds() == before
+    assert not any(x.committed for x in jax.tree.leaves(restored))  # as fresh arrays: no second compile
+    np.testing.assert_array_equal(restored["w"], state["w"])
+    store.close()
 
 
 # 1. One writer per output folder.

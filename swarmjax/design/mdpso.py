@@ -31,6 +31,7 @@ import numpy as np
 from flax import struct
 
 from swarmjax import rng
+from swarmjax._compile import device_array
 from swarmjax.design import quadcopter
 from swarmjax.design.nsga2 import default_params as _validated_bounds
 from swarmjax.design.pareto import default_pareto, talent_bounds
@@ -105,8 +106,8 @@ def default_params(lower, upper, discrete=None, values=None, *, pop_size: int = 
     return Params(
         lower=box.lower,
         upper=box.upper,
-        discrete=jnp.asarray(discrete),
-        values=jnp.sort(jnp.asarray(values), axis=1),
+        discrete=device_array(discrete),
+        values=device_array(np.sort(values, axis=1)),
         pop_size=pop_size,
         **overrides,
     )
@@ -270,7 +271,7 @@ class Finalized(NamedTuple):
 def default_scale() -> np.ndarray:
     """Talent spans of the shipped Pareto model: the units in which talent errors are measured."""
     lo, hi = talent_bounds(default_pareto())
-    return np.asarray(hi - lo)
+    return np.asarray(hi) - np.asarray(lo)
 
 
 def finalize(target_talents, *, key: jax.Array, pop_size: int = 150, n_iter: int = 80, scale=None) -> Finalized:
@@ -292,7 +293,7 @@ def finalize(target_talents, *, key: jax.Array, pop_size: int = 150, n_iter: int
         )
     scale = default_scale() if scale is None else np.asarray(scale, np.float32)
     x, error, violation, (history, _) = _finalize(
-        key, jnp.asarray(target), jnp.asarray(scale), quadcopter_params(pop_size), n_iter=n_iter
+        key, target, scale, quadcopter_params(pop_size), n_iter=n_iter
     )
     if float(violation) > 0:
         raise SwarmjaxError("MDPSO found no feasible design; increase --pop or --iters")

@@ -38,7 +38,7 @@ import numpy as np
 from flax import struct
 
 from swarmjax import rng
-from swarmjax._compile import cpu_tuned_jit
+from swarmjax._compile import cpu_tuned_jit, device_array
 from swarmjax.errors import SwarmjaxError
 
 Objective = Callable[[jnp.ndarray], jnp.ndarray]
@@ -129,7 +129,7 @@ def default_params(lower, upper, **overrides) -> Params:
         i = int(bad[0])
         raise SwarmjaxError(f"lower bound {lo[i]:g} exceeds upper bound {hi[i]:g} for variable {i}; swap them")
     settings = {"mutation_prob": 1.0 / lo.size, **overrides}
-    return Params(lower=jnp.asarray(lo), upper=jnp.asarray(hi), **settings)
+    return Params(lower=device_array(lo), upper=device_array(hi), **settings)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -29,6 +29,7 @@ import numpy as np
 import optax
 from flax import struct
 
+from swarmjax._compile import device_array
 from swarmjax.design import nsga2, quadcopter
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path
@@ -253,16 +254,16 @@ def fit_pareto(front_talents) -> ParetoModel:
     range_coef, *_ = np.linalg.lstsq(_monomials(u, degree), front[:, 2], rcond=None)
     # The quantile fit works on cruise scaled to [0, 1] so one learning rate suits any units.
     c_scaled = (front[:, 1] - lo[1]) / (hi[1] - lo[1])
-    q_scaled = np.asarray(_fit_quantiles(jnp.asarray(u[:, 0], jnp.float32), jnp.asarray(c_scaled, jnp.float32)))
+    q_scaled = np.asarray(_fit_quantiles(u[:, 0].astype(np.float32), c_scaled.astype(np.float32)))
     q_coef = q_scaled * (hi[1] - lo[1])
     q_coef[:, 0] += lo[1]
     return ParetoModel(
-        range_coef=jnp.asarray(range_coef, jnp.float32),
-        input_lo=jnp.asarray(lo[:2], jnp.float32),
-        input_hi=jnp.asarray(hi[:2], jnp.float32),
-        quantile_coef=jnp.asarray(q_coef, jnp.float32),
-        lo=jnp.asarray(lo, jnp.float32),
-        hi=jnp.asarray(hi, jnp.float32),
+        range_coef=device_array(range_coef, np.float32),
+        input_lo=device_array(lo[:2], np.float32),
+        input_hi=device_array(hi[:2], np.float32),
+        quantile_coef=device_array(q_coef, np.float32),
+        lo=device_array(lo, np.float32),
+        hi=device_array(hi, np.float32),
         range_degree=int(degree),
     )
 
@@ -271,9 +272,9 @@ def diagnostics(model: ParetoModel, front_talents) -> dict[str, float]:
     """Fit quality on the front: surrogate RMSE (m) and R^2, and the quantile band's coverage
     (share of front points inside [Q05, Q95]; 0.90 is nominal) and the shares below and above it."""
     front = np.asarray(front_talents, np.float32)
-    pred = np.asarray(predict_range(model, jnp.asarray(front[:, 0]), jnp.asarray(front[:, 1])))
+    pred = np.asarray(jax.jit(predict_range)(model, front[:, 0], front[:, 1]))
     resid = front[:, 2] - pred
-    band_lo, band_hi = (np.asarray(b) for b in cruise_band(model, jnp.asarray(front[:, 0])))
+    band_lo, band_hi = (np.asarray(b) for b in jax.jit(cruise_band)(model, front[:, 0]))
     return {
         "n_points": int(len(front)),
         "range_degree": int(model.range_degree),
@@ -365,7 +366,7 @@ def load_pareto(path: str | os.PathLike) -> ParetoModel:
     """
     try:
         with np.load(path) as data:
-            fields = {name: jnp.asarray(data[name], jnp.float32) for name in _ARRAYS}
+            fields = {name: device_array(data[name], np.float32) for name in _ARRAYS}
             degree = int(data["range_degree"])
     except FileNotFoundError:
         raise SwarmjaxError(f"Pareto model file {path} does not exist; create one with `swarmjax pareto --out DIR`")

@@ -22,6 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from swarmjax._compile import device_array
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path
 
@@ -115,7 +116,7 @@ def to_numpy(city: CityMap) -> dict[str, np.ndarray]:
 
 def from_numpy(arrays: dict[str, np.ndarray]) -> CityMap:
     """Build a :class:`CityMap` (as jax arrays) from numpy arrays with the canonical dtypes."""
-    return CityMap(**{k: jnp.asarray(np.asarray(arrays[k]).astype(_DTYPES[k])) for k in _ARRAY_FIELDS})
+    return CityMap(**{k: device_array(arrays[k], _DTYPES[k]) for k in _ARRAY_FIELDS})
 
 
 def save_map(path: str | os.PathLike, city: CityMap, info: MapInfo) -> None:

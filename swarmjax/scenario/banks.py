@@ -24,7 +24,6 @@ from importlib.resources import files
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from swarmjax._compile import cpu_tuned_jit
@@ -54,8 +53,12 @@ MAX_TRAIN_SCENARIOS = SPLITS["test"][1] - SPLITS["train"][1]
 # Routing a whole bank as one batch streams every scenario's distance matrices through memory on
 # each of the N relaxations; eight scenarios at a time stay in cache, with the same routes.
 _attach_all = jax.jit(lambda city, scenarios: jax.lax.map(lambda s: attach_routes(city, s), scenarios, batch_size=8))
-# The sampler runs once per bank, so its compilation is what costs: it is compiled for that.
-_draw_all = cpu_tuned_jit(jax.vmap(sample_scenario, in_axes=(0, None, None, None, None)), static_argnums=(2, 3))
+# The sampler runs once per bank, so its compilation is what costs: it is compiled for that. The
+# keys are made from the seeds inside it, where they cost no program of their own.
+_draw_all = cpu_tuned_jit(
+    jax.vmap(lambda seed, *args: sample_scenario(jax.random.key(seed), *args), in_axes=(0, None, None, None, None)),
+    static_argnums=(2, 3),
+)
 
 _DTYPES = {
     "depot": np.int32,
@@ -176,10 +179,10 @@ def _with_routes(city: CityMap, arrays: dict[str, np.ndarray]) -> Scenario:
     """Stacked :class:`Scenario` with routes from validated spec arrays."""
     s, n, b = arrays["goal"].shape[0], city.n_max, arrays["bld"].shape[1]
     stacked = Scenario(
-        **{k: jnp.asarray(v) for k, v in arrays.items()},
-        route_dist=jnp.zeros((s, 3, n, b), jnp.float32),
-        route_next=jnp.zeros((s, 3, n, b), jnp.int32),
-        route_bomb=jnp.zeros((s, n, b), bool),
+        **arrays,
+        route_dist=np.zeros((s, 3, n, b), np.float32),
+        route_next=np.zeros((s, 3, n, b), np.int32),
+        route_bomb=np.zeros((s, n, b), bool),
     )
     return _attach_all(city, stacked)
 
@@ -252,8 +255,8 @@ def make_scenario(
 def sample_bank(city: CityMap, config: EnvConfig, ranges: ScenarioRanges, size: int, seed: int) -> Scenario:
     """``size`` scenarios drawn by the in-jit sampler from seeds ``seed .. seed + size - 1`` (routes attached)."""
     ranges.validate(config, city)
-    keys = jax.vmap(jax.random.key)(jnp.arange(seed, seed + size))
-    return _attach_all(city, _draw_all(keys, city, config, ranges, shortest_next_hops(city)))
+    seeds = np.arange(seed, seed + size, dtype=np.int32)
+    return _attach_all(city, _draw_all(seeds, city, config, ranges, shortest_next_hops(city)))
 
 
 def describe(arrays: dict[str, np.ndarray], i: int, config: EnvConfig) -> str:

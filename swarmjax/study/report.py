@@ -33,14 +33,14 @@ POLICY_COLORS = {"codesign": "tab:green", "fixed": "tab:orange", "greedy": "tab:
 def talent_plane(model, band_label: str, ax=None):
     """``(fig, ax)``: the search-cruise plane (on ``ax`` if given) with a Pareto model's Q05-Q95
     cruise band drawn."""
-    import jax.numpy as jnp
+    import jax
 
     from swarmjax.design.pareto import cruise_band, talent_bounds
 
     fig, ax = panels(ax, figsize=(7, 5))
     lo, hi = (np.asarray(a) for a in talent_bounds(model))
     s = np.linspace(lo[0], hi[0], 200)
-    q05, q95 = (np.asarray(a) for a in cruise_band(model, jnp.asarray(s, jnp.float32)))
+    q05, q95 = (np.asarray(a) for a in jax.jit(cruise_band)(model, s.astype(np.float32)))
     ax.fill_between(s, q05, q95, color="tab:blue", alpha=0.12, label=band_label)
     ax.plot(s, q05, color="tab:blue", lw=1)
     ax.plot(s, q95, color="tab:blue", lw=1)

@@ -25,10 +25,9 @@ from pathlib import Path
 from typing import Any, Callable
 
 import jax
-import jax.numpy as jnp
-import numpy as np
 import orbax.checkpoint as ocp
 
+from swarmjax._compile import device_array
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import write_json
 
@@ -81,6 +80,10 @@ class CheckpointStore:
 
     def save(self, step: int, state: Any) -> None:
         """Write ``state`` as checkpoint ``step`` (returns once it is on disk)."""
+        if jax.process_count() == 1:
+            # Orbax cuts an array laid over several host devices into its shards, compiling a slice
+            # for every shape; a host copy of the whole state has nothing to cut.
+            state = jax.device_get(state)
         self._manager.save(step, args=ocp.args.StandardSave(state), force=True)
         self._manager.wait_until_finished()
         if jax.process_index() == 0:  # the directory is shared by the processes of a run
@@ -176,7 +179,7 @@ class CheckpointStore:
         restored = self._manager.restore(step, args=ocp.args.StandardRestore(abstract))
         # Orbax hands back arrays committed to a device; a fresh state's arrays are uncommitted, and
         # jit compiles separately for each, so a resumed run would compile its programs twice.
-        return jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), restored)
+        return jax.tree.map(device_array, restored)
 
     def close(self) -> None:
         if self._manager is not None:
