@@ -297,6 +297,12 @@ def bench_command(result: dict) -> str:
     return shlex.join(args)
 
 
+def _on_devices(row: dict, result: dict) -> str:
+    """How many devices an env row split its batch over (older outputs say it for the whole run)."""
+    n = row.get("devices", result.get("devices", 1))
+    return f" over {n} devices" if n > 1 else " on one device"
+
+
 def bench_summary(result: dict) -> str:
     name = bench_name(result)
     if name == "train":
@@ -321,7 +327,8 @@ def bench_summary(result: dict) -> str:
     if name == "env":
         best = max(result["rows"], key=lambda row: row["steps_per_s"])
         return (
-            f"{best['steps_per_s']:,.0f} decisions/s at batch {result['best_batch']} on `{result.get('map')}`, "
+            f"{best['steps_per_s']:,.0f} decisions/s at batch {result['best_batch']}{_on_devices(best, result)} "
+            f"on `{result.get('map')}`, "
             f"{result['speedup']:.0f}x the sequential Gymnasium loop"
         )
     if name == "nsga2":

@@ -124,7 +124,9 @@ def test_no_input_leaves_the_tables_empty_and_a_foreign_file_is_refused(tmp_path
     "result, summary",
     [
         ({"best_batch": 1024, "speedup": 210.0, "map": "helsinki", "rows": [{"steps_per_s": 5e4}]},
-         "50,000 decisions/s at batch 1024 on `helsinki`, 210x the sequential Gymnasium loop"),
+         "50,000 decisions/s at batch 1024 on one device on `helsinki`, 210x the sequential Gymnasium loop"),
+        ({"best_batch": 64, "speedup": 90.0, "map": "helsinki", "rows": [{"steps_per_s": 4e4, "devices": 2}]},
+         "40,000 decisions/s at batch 64 over 2 devices on `helsinki`, 90x the sequential Gymnasium loop"),
         ({"problems": {"zdt1": {"speedup": 3.2, "speedup_compiled": 40.0, "hv_ratio": 1.001}}},
          "zdt1: 3.2x pymoo (40x compiled), hypervolume ratio 1.001"),
         ({"error_swarmjax_median": 0.01, "error_evosax_median": 0.02, "swarmjax_better_share": 0.8,

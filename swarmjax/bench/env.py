@@ -6,11 +6,14 @@ timed calls counts. The sequential baseline steps the same mission through
 :class:`swarmjax.env.gym.SwarmGymEnv` from Python. Map-size rows repeat a fixed batch on
 procedural cities padded to ``N_max`` nodes. ``--devices N`` splits every batch over ``N`` XLA
 devices (``shard_map``); on a CPU these are host devices, which pays off because XLA's own
-threading of one device gains little on these small kernels (``docs/simulator.md``).
+threading of one device gains little on these small kernels (``docs/simulator.md``). The default,
+``auto``, splits each batch over as many of one host device per core (every accelerator) as
+divide it, as ``swarmjax codesign`` trains; each row says how many it used.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import jax
@@ -18,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from swarmjax.bench.common import block, device_info, timed
-from swarmjax.devices import use_devices
+from swarmjax.devices import auto_devices, parse_devices
 from swarmjax.errors import SwarmjaxError
 
 DEFAULT_BATCHES = (1, 4, 16, 64, 256, 1024, 4096, 16384)
@@ -41,7 +44,9 @@ def add_arguments(parser) -> None:
         "--dt", type=float, default=None, help="longest tick in seconds (EnvConfig.dt; 1e9 = pure events)"
     )
     parser.add_argument(
-        "--devices", type=int, default=1, help="devices to split each batch over (on a CPU: host devices, one per core)"
+        "--devices", default="auto", metavar="N|auto",
+        help="devices to split each batch over (on a CPU: host devices); auto: as many as divide each batch, "
+        "up to one per core",
     )
     parser.add_argument(
         "--profile", action="store_true",
@@ -113,6 +118,7 @@ def measure(city, config, batch: int, steps: int, repeat: int, devices: list | N
     best, (episodes, _) = timed(lambda: rollout(next(keys)), repeat=repeat)
     return {
         "batch": batch,
+        "devices": len(devices),
         "steps_per_s": batch * steps / best,
         "episodes_per_s": float(episodes) / best,
         "seconds": best,
@@ -197,25 +203,33 @@ def run(args) -> dict:
 
     batches = _ints(args.batches, "--batches")
     sizes = _ints(args.map_sizes, "--map-sizes")
-    if args.steps < 1 or args.repeat < 1 or args.sequential_steps < 1 or args.devices < 1:
-        raise SwarmjaxError("--steps, --repeat, --sequential-steps and --devices must be at least 1")
-    devices = use_devices(args.devices)  # before anything starts JAX
+    if args.steps < 1 or args.repeat < 1 or args.sequential_steps < 1:
+        raise SwarmjaxError("--steps, --repeat and --sequential-steps must be at least 1")
+    # Before anything starts JAX: auto asks for one host device per core (every accelerator) and
+    # splits each batch over the most of them that divide it; a count splits every batch.
+    if args.devices == "auto":
+        auto_devices(1)
+        split = lambda b: jax.devices()[: auto_devices(b)]  # noqa: E731
+    else:
+        fixed = jax.devices()[: parse_devices(args.devices, math.lcm(*batches, args.map_batch))]
+        split = lambda b: fixed  # noqa: E731
     city, info = default_map()
     config = EnvConfig() if args.dt is None else EnvConfig(dt=args.dt)
     rows = []
     for b in batches:
-        rows.append(measure(city, config, b, args.steps, args.repeat, devices))
+        rows.append(measure(city, config, b, args.steps, args.repeat, split(b)))
         if not args.json:
             r = rows[-1]
             print(f"batch {b:6d}: {r['steps_per_s']:11.0f} steps/s {r['episodes_per_s']:10.0f} episodes/s"
-                  f"  ({r['state_bytes_per_env']} B state/env, compile {r['compile_s']:.1f} s)", flush=True)
+                  f"  ({r['devices']} dev, {r['state_bytes_per_env']} B state/env, compile {r['compile_s']:.1f} s)",
+                  flush=True)
     seq = sequential(city, config, args.sequential_steps)
     best = max(rows, key=lambda r: r["steps_per_s"])
     map_rows = []
     for n in sizes:
         side = max(2, int(np.sqrt(n * 0.9)) - 1)  # a (side+1)^2-node grid fits N_max after pruning
         pcity, _ = procedural_city(0, blocks=(side, side), n_max=n, buildings_per_block=(1, 2))
-        row = measure(pcity, config, args.map_batch, max(4, args.steps // 4), 1, devices)
+        row = measure(pcity, config, args.map_batch, max(4, args.steps // 4), 1, split(args.map_batch))
         map_rows.append({"n_max": n, "nodes": pcity.n_nodes, **row})
         if not args.json:
             print(f"N_max {n:4d} ({pcity.n_nodes} nodes), batch {args.map_batch}: {row['steps_per_s']:9.0f} steps/s, "
@@ -233,7 +247,7 @@ def run(args) -> dict:
         "map_sizes": map_rows,
         "map": info.name,
         "dt": config.dt,
-        "devices": len(devices),
+        "devices": best["devices"],
         "device": device_info(),
     }
     if args.profile:
