@@ -19,7 +19,8 @@ that does not know an option compiles without it from then on.
 
 :func:`compile_seconds` counts the time this process has spent turning Python into programs
 (tracing, lowering and XLA's compilation), which is how a study splits each stage's time into
-compiling and running.
+compiling and running. :func:`device_array` moves host data to the device without compiling,
+for the bookkeeping between programs.
 """
 
 from __future__ import annotations
