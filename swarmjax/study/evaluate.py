@@ -252,10 +252,11 @@ def evaluate_entrants(
     results = {name: combine(seed_outs, bank.num_scenarios) for name, seed_outs in per_seed.items()}
     for name, out in zip(entrants, outs):
         results[name]["critical_path"] = critical_path_summary(out, env.config)
-    # The replays are taken apart on the host: indexing device arrays one by one would compile
-    # a slice for every array. (Typed PRNG keys have no NumPy form; the replay does not read them.)
-    on_host = lambda x: x if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key) else np.asarray(x)  # noqa: E731
-    finals, stored = jax.tree.map(on_host, (finals, bank.bank))
+    if replay:
+        # The replays are taken apart on the host: indexing device arrays one by one would compile
+        # a slice for every array. (Typed PRNG keys have no NumPy form; the replay does not read them.)
+        on_host = lambda x: x if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key) else np.asarray(x)  # noqa: E731
+        finals, stored = jax.tree.map(on_host, (finals, bank.bank))
     for r, (name, (_seed, episode)) in enumerate(replay.items()):
         final = jax.tree.map(lambda x: x[r], finals)
         scenario = jax.tree.map(lambda x: x[episode % bank.num_scenarios], stored)
