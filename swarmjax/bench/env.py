@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from swarmjax.bench.common import block, device_info, timed
-from swarmjax.devices import auto_devices, parse_devices
+from swarmjax.devices import auto_devices, divisor_at_most, parse_devices
 from swarmjax.errors import SwarmjaxError
 
 DEFAULT_BATCHES = (1, 4, 16, 64, 256, 1024, 4096, 16384)
@@ -137,7 +137,8 @@ def profile(city, config, batch: int, repeat: int, warm_steps: int = 8) -> dict:
     end), ``tick_loop_and_order`` (``step`` less those two, derived), and what an episode's end
     adds: ``reset`` (a scenario draw, the first tick loop and observation) and, within it,
     ``scenario_draw`` (the generator); :class:`~swarmjax.env.wrappers.AutoResetWrapper` pays it
-    for the environments whose episode ended. Programs timed alone fuse less than inside a
+    for the environments whose episode ended (for every environment in a batch smaller than
+    :data:`~swarmjax.env.wrappers.COMPACT_RESET_MIN_BATCH`). Programs timed alone fuse less than inside a
     rollout, so the shares are a map of the cost, not an exact split.
     """
     from swarmjax.env import dynamics, random_policy
@@ -209,7 +210,8 @@ def run(args) -> dict:
     # splits each batch over the most of them that divide it; a count splits every batch.
     if args.devices == "auto":
         auto_devices(1)
-        split = lambda b: jax.devices()[: auto_devices(b)]  # noqa: E731
+        pool = jax.devices()
+        split = lambda b: pool[: divisor_at_most(b, len(pool))]  # noqa: E731
     else:
         fixed = jax.devices()[: parse_devices(args.devices, math.lcm(*batches, args.map_batch))]
         split = lambda b: fixed  # noqa: E731
