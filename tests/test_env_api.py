@@ -13,6 +13,7 @@ import pytest
 
 from swarmjax.env import AutoResetWrapper, EnvConfig, SwarmEnv, dynamics, greedy_policy
 from swarmjax.env import wrappers
+from swarmjax.env.types import EnvParams
 from swarmjax.env.wrappers import reset_width
 from swarmjax.maps.procedural import procedural_city
 from swarmjax.scenario.banks import sample_bank
@@ -100,6 +101,41 @@ def test_no_retracing_when_scenarios_change(setup):
     for i in range(bank.num_scenarios):
         state, _ = episode_start(jax.random.key(i), bank.get(i))
         assert int(state.scenario.goal) == int(bank.bank.goal[i])
+
+
+def test_an_episode_starts_where_running_the_clock_would_leave_it(setup):
+    # A reset finds its first decision without the tick loop (`dynamics.first_decision`): nobody is
+    # busy at the start, so the loop could not tick. Run the clock from reset states, in a batch
+    # (the packed loop) and one at a time: the bank's scenarios, with UAV ranges from too short for
+    # any suspect to long enough for all, and missions over at once (no UGV robots, no suspects).
+    env, bank, _, _ = setup
+    n = 48
+    scenario = jax.vmap(bank.get)(jnp.arange(n) % bank.num_scenarios)
+    ugv = ~dynamics.is_uav(env.config)
+    case = np.arange(n) % 3
+    scenario = scenario.replace(
+        robots=jnp.where(jnp.asarray(case == 1)[:, None] & ugv, 0, scenario.robots),
+        bld_mask=scenario.bld_mask & jnp.asarray(case != 2)[:, None],
+    )
+    talents = jnp.tile(env.default_params().talents, (n, 1))
+    talents = talents.at[:, 2].set(jnp.geomspace(1.0, 3e4, n, dtype=jnp.float32))
+    keys = jax.random.split(jax.random.key(3), n)
+    state, ts = jax.jit(jax.vmap(env.reset_to))(keys, EnvParams(talents=talents), scenario)
+    done = np.asarray(state.done)
+    assert not done[case == 0].any() and done[case > 0].all()
+
+    def clock_from(s):
+        return dynamics.run_until_decision(env.config, env.city, s.replace(done=jnp.array(False), acting=jnp.int32(0)))
+
+    batched, one_at_a_time = jax.jit(jax.vmap(clock_from)), jax.jit(lambda s: jax.lax.map(clock_from, s))
+    for ran, masks, ticks in (batched(state), one_at_a_time(state)):
+        assert not np.asarray(ticks).any()
+        acting = np.asarray(masks)[np.arange(n), np.asarray(state.acting)].reshape(n, -1) & ~done[:, None]
+        np.testing.assert_array_equal(acting, np.asarray(ts.observation.action_mask))
+        for x, y in zip(jax.tree.leaves(ran), jax.tree.leaves(state)):
+            if jnp.issubdtype(x.dtype, jax.dtypes.prng_key):
+                x, y = jax.random.key_data(x), jax.random.key_data(y)
+            np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
 
 
 def test_specs_match_observations(setup):

@@ -135,7 +135,7 @@ def profile(city, config, batch: int, repeat: int, warm_steps: int = 8) -> dict:
     parts: ``step`` (a whole decision: the order, the tick loop until the next decision, its action
     masks and observation), ``action_masks`` and ``observation`` (as ``step`` computes them at its
     end), ``tick_loop_and_order`` (``step`` less those two, derived), and what an episode's end
-    adds: ``reset`` (a scenario draw, the first tick loop and observation) and, within it,
+    adds: ``reset`` (a scenario draw, the first decision's masks and observation) and, within it,
     ``scenario_draw`` (the generator); :class:`~swarmjax.env.wrappers.AutoResetWrapper` pays it
     for the environments whose episode ended (for every environment in a batch smaller than
     :data:`~swarmjax.env.wrappers.COMPACT_RESET_MIN_BATCH`). Programs timed alone fuse less than inside a

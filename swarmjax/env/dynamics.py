@@ -406,7 +406,7 @@ def _run_batched(config: EnvConfig, city: CityMap, state: State, batch: int):
         p, srch = light.platoons, light.search
         return light, done, n, jax.vmap(action_masks, in_axes=(None, 0, 0, 0))(config, scen, p, srch)
 
-    # Resets and most decisions need no tick at all; then the loop, its set-up and the final
+    # Most decisions need no tick at all; then the loop, its set-up and the final
     # masks (those of the unchanged state) are skipped.
     skip = lambda light, done, ready: (light, done, n0, masks)  # noqa: E731
     light, done, n, masks = jax.lax.cond(jnp.any(waiting(done, ready, n0)), ticked, skip, light, done, ready)
@@ -430,6 +430,18 @@ def _runner(config: EnvConfig):
         return out, jax.tree.map(lambda _: True, out)
 
     return run
+
+
+def first_decision(config: EnvConfig, state: State) -> tuple[State, jnp.ndarray, jnp.ndarray]:
+    """:func:`run_until_decision` for an episode's first state, which it would leave without a tick.
+
+    Every platoon starts idle or dead, so nobody is busy, and a mission in which nobody is busy
+    and no idle platoon has an order is over (``stuck`` in :func:`_over`): the loop's condition
+    is false before its first tick. Without the loop a reset compiles to a fraction of the code.
+    """
+    masks = action_masks(config, state.scenario, state.platoons, state.search)
+    ready = jnp.any(needs_order(state.platoons, masks))
+    return _finish(config, state, _over(config, state, ready) | state.done, jnp.int32(0), masks)
 
 
 def run_until_decision(config: EnvConfig, city: CityMap, state: State) -> tuple[State, jnp.ndarray, jnp.ndarray]:

@@ -137,7 +137,7 @@ class SwarmEnv:
             steps=jnp.array(0, jnp.int32),
             key=k_state,
         )
-        state, masks, ticks = dynamics.run_until_decision(cfg, self.city, state)
+        state, masks, ticks = dynamics.first_decision(cfg, state)
         return state, self._timestep(state, masks, ticks, FIRST, jnp.array(0.0, jnp.float32))
 
     def step(self, state: State, action: jnp.ndarray) -> tuple[State, TimeStep]:
