@@ -91,6 +91,25 @@ def test_the_bomb_table_is_what_walking_each_aggressive_route_finds(city, banks)
     assert 0.02 < table[active].mean() < 0.6
 
 
+def test_banks_of_any_size_route_with_one_program_as_one_scenario_alone_would(city, banks):
+    """The route program runs fixed blocks, so banks of 30, 40 and 3 scenarios (padded) share one
+    compiled program, and every scenario gets the routes :func:`attach_routes` gives it alone."""
+    from swarmjax.scenario.banks import ROUTE_BLOCK, _attach_all, _attach_block
+    from swarmjax.scenario.generator import attach_routes
+
+    scen = banks["test"].scenarios
+    assert len(banks["test"]) % ROUTE_BLOCK == 0 and len(banks["train"]) % ROUTE_BLOCK != 0
+    compiled = _attach_block._cache_size()  # the fixture's banks routed on this map already
+    three = jax.tree.map(lambda x: np.asarray(x)[[5, 17, 39]], scen)
+    routed = _attach_all(city, three)
+    assert _attach_block._cache_size() == compiled
+    alone = jax.jit(attach_routes)
+    for row, i in enumerate([5, 17, 39]):
+        expected = alone(city, jax.tree.map(lambda x: x[row], three))
+        for got, want in zip(jax.tree.leaves(routed), jax.tree.leaves(expected)):
+            np.testing.assert_array_equal(np.asarray(got)[row], np.asarray(want))
+
+
 def _mission_keys(bank):
     a = _spec_arrays(bank.scenarios)
     return {(tuple(a["bld"][i]), int(a["goal"][i]), tuple(a["adv_type"][i])) for i in range(len(bank))}

@@ -26,7 +26,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from swarmjax._compile import cpu_tuned_jit
+from swarmjax._compile import cpu_tuned_jit, device_array
 from swarmjax.config import EnvConfig
 from swarmjax.errors import SwarmjaxError
 from swarmjax.io import atomic_path
@@ -49,10 +49,25 @@ SPLITS = {"train": (30, 1_000), "test": (40, 2_000)}
 #: Largest training bank: its seeds stop short of the test bank's first seed.
 MAX_TRAIN_SCENARIOS = SPLITS["test"][1] - SPLITS["train"][1]
 
-# Compiled once per process (and per shapes / static config), shared by every bank built.
-# Routing a whole bank as one batch streams every scenario's distance matrices through memory on
-# each of the N relaxations; eight scenarios at a time stay in cache, with the same routes.
-_attach_all = jax.jit(lambda city, scenarios: jax.lax.map(lambda s: attach_routes(city, s), scenarios, batch_size=8))
+#: Scenarios routed per call of the route program. Routing a whole bank as one batch streams every
+#: scenario's distance matrices through memory on each of the N relaxations; eight at a time stay
+#: in cache. A fixed block also makes the program's shapes independent of the bank's size, so a
+#: study's banks (30 training, 40 test, 1,000 drawn) share one compiled program.
+ROUTE_BLOCK = 8
+_attach_block = jax.jit(lambda city, block: jax.vmap(lambda s: attach_routes(city, s))(block))
+
+
+def _attach_all(city: CityMap, scenarios: Scenario) -> Scenario:
+    """Routes attached to every scenario of a stacked bank, :data:`ROUTE_BLOCK` at a time (the last
+    block padded with copies of the last scenario, which are dropped)."""
+    host = jax.tree.map(np.asarray, scenarios)
+    size = host.goal.shape[0]
+    padded = jax.tree.map(lambda x: np.concatenate([x, np.repeat(x[-1:], -size % ROUTE_BLOCK, axis=0)]), host)
+    blocks = [
+        jax.tree.map(np.asarray, _attach_block(city, jax.tree.map(lambda x: x[i : i + ROUTE_BLOCK], padded)))
+        for i in range(0, size, ROUTE_BLOCK)
+    ]
+    return jax.tree.map(lambda *parts: device_array(np.concatenate(parts)[:size]), *blocks)
 # The sampler runs once per bank, so its compilation is what costs: it is compiled for that. The
 # keys are made from the seeds inside it, where they cost no program of their own.
 _draw_all = cpu_tuned_jit(
