@@ -1,6 +1,7 @@
 """``evaluate``: the SPEC section 7 keys, intervals over seeds, scenarios and episodes (and over seeds
 alone), per-episode talents and outcomes, bad arguments."""
 
+import importlib
 import json
 
 import jax
@@ -184,3 +185,44 @@ def test_cli_flies_a_baseline_with_given_talents(capsys, tmp_path):
         assert main(["evaluate", *bad]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
     assert len(errors) == 4 and all(line.startswith("error: ") for line in errors)
+
+
+def test_batches_played_in_blocks_meet_what_one_program_plays_and_share_the_simulator(setup, monkeypatch):
+    """``play_in_blocks`` (how an evaluation runs) against ``play`` (one ``lax.while_loop``): the
+    same episodes end the same way, block boundaries, the padded last block and a recorded
+    episode in the second block included; two batches of other banks and policies step through
+    the same two compiled simulator programs."""
+    module = importlib.import_module("swarmjax.study.evaluate")  # the package exports a function of its name
+    env, bank = setup
+    monkeypatch.setattr(module, "EPISODE_BLOCK", 8)  # 4 seeds x 3 episodes: blocks of 8 and 4
+    entrants = [
+        Entrant(lambda _p, k, obs: greedy_policy(k, obs), seeds=2, talents=np.array([[0.2, 18.0, 4000.0]] * 2)),
+        Entrant(lambda _p, k, obs: random_policy(k, obs), seeds=2),
+    ]
+    keys = [jax.random.split(jax.random.key(3), 2), jax.random.split(jax.random.key(4), 2)]
+    record = [(1, 1, 0)]  # flat episode 8: the second block
+    (g, r), (orders, finals) = module.play_in_blocks(env, bank, entrants, keys, 3, record)
+    [g_ref, r_ref], (orders_ref, finals_ref) = jax.jit(
+        lambda ks: module.play(env, bank, entrants, ks, 3, record)
+    )(keys)
+    assert g["success"].shape == (2, 3)
+    for mine, ref in ((g, g_ref), (r, r_ref)):
+        for name in ("success", "decisions", "failure_cause"):
+            np.testing.assert_array_equal(mine[name], ref[name], err_msg=name)
+        for name in ("reward", "survival", "time_s", "split_s"):
+            np.testing.assert_allclose(mine[name], ref[name], rtol=1e-5, atol=1e-4, err_msg=name)
+    np.testing.assert_array_equal(orders, orders_ref)
+    np.testing.assert_array_equal(finals.steps, finals_ref.steps)
+
+    simulator = module._simulator(env)
+
+    def compiled():
+        return [(p._tuned or p._plain)._cache_size() for p in (simulator.reset, simulator.step)]
+
+    before = compiled()
+    # Another environment on a copy of the map, with a bank of 3 scenarios (9 episodes: blocks of 8 and 1).
+    other = BankGenerator(jax.tree.map(lambda x: x[:3], bank.bank))
+    other_env = SwarmEnv(jax.tree.map(np.array, env.city), env.config, other)
+    greedy = Entrant(lambda _p, k, obs: greedy_policy(k, obs), seeds=3)
+    module.play_in_blocks(other_env, other, [greedy], [jax.random.split(jax.random.key(5), 3)], 3)
+    assert module._simulator(other_env) is simulator and compiled() == before

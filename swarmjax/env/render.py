@@ -1,7 +1,7 @@
 """Mission replays: the map, each platoon's route, adversaries, suspects and the goal.
 
-An evaluation records the orders of the episodes it is asked to (:func:`record_orders`, inside its
-own compiled loop, so a replay compiles nothing: :func:`swarmjax.study.evaluate.evaluate_entrants`),
+An evaluation records the orders of the episodes it is asked to (:func:`record_orders`, on the
+way, so a replay plays no episode of its own: :func:`swarmjax.study.evaluate.evaluate_entrants`),
 :func:`trajectory` turns them into each platoon's routes, :func:`plot_replay` draws the finished
 episode as a matplotlib figure and :func:`animate` writes it decision by decision as a GIF (or MP4).
 """

@@ -221,7 +221,8 @@ def _stage_evaluate(cfg: StudyConfig, folder: Path, results: dict) -> dict:
     played = min(cfg.episodes, len(bank.descriptions))
     hardest = int(np.argmax((np.asarray(bank.scenarios.adv_type[:played]) > 0).sum(axis=-1)))
     replay = {name: (chosen["seed"], hardest) for name, (_, chosen) in runs.items()}
-    # All four in one program: the simulator compiles once for the whole stage, replays included.
+    # All four as one batch: one program for the policies, replays included; the simulator's
+    # programs are the sensitivity stage's.
     out = evaluate_entrants(
         env, entrants, scenarios=bank, episodes=cfg.episodes, key=jax.random.PRNGKey(cfg.seed + 7), replay=replay,
         keep_outcomes=True,

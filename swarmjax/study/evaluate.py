@@ -4,14 +4,18 @@ episodes (:mod:`swarmjax.study.intervals`), and beside it the Student-t interval
 
 A policy is any pure function ``policy(key, observation) -> action`` on one observation; it is
 ``vmap``ped over the episodes, so a trained network (``lambda k, o: net.apply(params, k, o)``)
-plugs in as it is. All episodes of all seeds run as one batch in a ``lax.while_loop``, and so do
-several policies tested together (:func:`evaluate_entrants`): the simulator then compiles once.
+plugs in as it is. All episodes of all seeds run as one batch, and so do several policies tested
+together (:func:`evaluate_entrants`): one program for the policies, and the simulator's reset and
+step compiled once per map and config for the whole process (:func:`play_in_blocks`), so a study's
+sensitivity map and its test stage share them. :func:`play` is the same batch as one
+``lax.while_loop``, for use inside ``jit``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import math
 from typing import Any, Callable, Mapping, Sequence
 
@@ -19,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax._compile import cpu_tuned_jit
+from swarmjax._compile import cpu_tuned_jit, device_array
 from swarmjax.env.env import SwarmEnv
 from swarmjax.env.render import MAX_ORDERS, record_orders, trajectory
 from swarmjax.env.timeline import episode_facts
@@ -66,35 +70,20 @@ class Entrant:
     params_fn: Callable[[jax.Array], EnvParams] | None = None
 
 
-def play(
-    env: SwarmEnv,
-    bank: BankGenerator,
-    entrants: Sequence[Entrant],
-    keys: Sequence[jax.Array],
-    episodes: int,
-    record: Sequence[tuple[int, int, int]] = (),
-) -> tuple[list[dict], tuple[jnp.ndarray, Any]]:
-    """Every seed of every entrant, ``episodes`` episodes each (episode ``i`` on bank scenario
-    ``i mod S``), as one batch in one ``lax.while_loop`` until every episode has ended.
+#: Episodes per call of the simulator's reset and step programs when :func:`play_in_blocks` runs
+#: a batch from the host. Those two programs are compiled once per map and config and shared by
+#: every batch of at least this many episodes (a study's sensitivity map and its test stage); a
+#: smaller batch is one block of its own size.
+EPISODE_BLOCK = 512
 
-    One batch compiles the simulator once for any mix of policies; each policy acts on its own
-    slice of the batch. Seed ``s`` of an entrant plays exactly what a lone :func:`rollout` of its
-    ``keys[s]`` plays.
 
-    Args:
-        keys: ``[seeds]`` PRNG keys of each entrant.
-        record: ``(entrant, seed, episode)`` of episodes whose orders to record for a replay.
-
-    Returns:
-        ``(outs, (orders, finals))``: one dict per entrant of ``[seeds, episodes, ...]`` arrays
-        (``success``, ``reward``, ``survival``, ``time_s``, ``decisions`` and the critical path of
-        :func:`~swarmjax.env.timeline.episode_facts`: ``split_s`` ``[seeds, episodes, 5]``,
-        ``failure_cause`` ...), and for the recorded episodes their orders
-        ``i32[R, MAX_ORDERS, 4]`` (:func:`record_orders`) and final states (leading axis ``R``).
-    """
+def _episode_inputs(
+    env: SwarmEnv, entrants: Sequence[Entrant], keys: Sequence[jax.Array], episodes: int
+) -> tuple[jax.Array, EnvParams, list[jax.Array]]:
+    """Every episode of the flat batch (entrant by entrant, seed by seed, episode by episode): its
+    reset key and ``EnvParams``; and per entrant its seeds' acting keys ``[seeds]``."""
     split3 = jax.vmap(lambda k: jax.random.split(k, 3))
     per_episode = jax.vmap(lambda k: jax.random.split(k, episodes))
-    index = jnp.arange(episodes) % bank.num_scenarios
     reset_keys, params, act_keys = [], [], []
     for entrant, k in zip(entrants, keys):
         k_reset, k_params, k_act = jnp.moveaxis(split3(k), 1, 0)
@@ -111,25 +100,33 @@ def play(
     def flat(trees: list) -> Any:
         return jax.tree.map(lambda *xs: jnp.concatenate([x.reshape(-1, *x.shape[2:]) for x in xs]), *trees)
 
-    # One flat batch: entrant by entrant, seed by seed, episode by episode.
-    reset_keys, params = flat(reset_keys), flat(params)
-    scenario_index = jnp.tile(index, sum(e.seeds for e in entrants))
-    state, ts = jax.vmap(lambda k, p, i: env.reset_to(k, p, bank.get(i)))(reset_keys, params, scenario_index)
-    bounds = np.cumsum([0] + [e.seeds * episodes for e in entrants])
+    return flat(reset_keys), flat(params), act_keys
 
-    # Consecutive entrants of one policy function (two trained runs of one network, say) act as
-    # one batch, so the program holds that policy once: its size and its compile time follow the
-    # policies, not the entrants. Each seed keeps its own keys and parameters.
-    groups = _policy_groups(entrants)
+
+def _scenario_index(entrants: Sequence[Entrant], episodes: int, num_scenarios: int) -> np.ndarray:
+    """``i32[N]`` the bank scenario of every episode of the flat batch: episode ``i`` of every seed
+    plays scenario ``i mod S``."""
+    return np.tile(np.arange(episodes, dtype=np.int32) % num_scenarios, sum(e.seeds for e in entrants))
+
+
+def _actor(entrants: Sequence[Entrant], episodes: int) -> Callable:
+    """``act(observations, keys) -> (actions, keys)`` for the flat batch, ``keys`` one array per
+    policy group (:func:`_group_keys`).
+
+    Consecutive entrants of one policy function (two trained runs of one network, say) act as one
+    batch, so a program holds that policy once: its size and its compile time follow the policies,
+    not the entrants. Each seed keeps its own keys and parameters.
+    """
+    per_episode = jax.vmap(lambda k: jax.random.split(k, episodes))
+    bounds = np.cumsum([0] + [e.seeds * episodes for e in entrants])
     acting = []
-    for g in groups:
+    for g in _policy_groups(entrants):
         members = [entrants[i] for i in g]
         group_params = None if members[0].policy_params is None else jax.tree.map(
             lambda *xs: jnp.concatenate(xs), *[e.policy_params for e in members]
         )
         seeds = sum(e.seeds for e in members)
         acting.append((members[0].policy, group_params, seeds, bounds[g[0]], bounds[g[-1] + 1]))
-    group_keys = [jnp.concatenate([act_keys[i] for i in g]) for g in groups]
 
     def act(obs: Observation, keys: list[jax.Array]) -> tuple[jnp.ndarray, list[jax.Array]]:
         actions, next_keys = [], []
@@ -143,7 +140,70 @@ def play(
             next_keys.append(k)
         return jnp.concatenate(actions), next_keys
 
-    recorded = jnp.asarray([bounds[e] + s * episodes + i for e, s, i in record], jnp.int32)
+    return act
+
+
+def _group_keys(entrants: Sequence[Entrant], act_keys: list[jax.Array]) -> list[jax.Array]:
+    """The acting keys of :func:`_actor`'s policy groups, from each entrant's."""
+    return [jnp.concatenate([act_keys[i] for i in g]) for g in _policy_groups(entrants)]
+
+
+def _flat_episodes(entrants: Sequence[Entrant], episodes: int, record: Sequence[tuple[int, int, int]]) -> list[int]:
+    """Where each recorded ``(entrant, seed, episode)`` sits in the flat batch."""
+    bounds = np.cumsum([0] + [e.seeds * episodes for e in entrants])
+    return [int(bounds[e] + s * episodes + i) for e, s, i in record]
+
+
+def _outcomes(env: SwarmEnv, entrants: Sequence[Entrant], episodes: int, state) -> list[dict]:
+    """The per-episode outcomes of the flat batch's final ``state``, one dict per entrant of
+    ``[seeds, episodes, ...]`` arrays."""
+    out = {
+        "success": state.search.rescued,
+        "reward": jax.vmap(env.final_reward)(state),
+        "survival": jax.vmap(env.survival)(state),
+        "time_s": state.time,
+        "decisions": state.steps,
+        **jax.vmap(functools.partial(episode_facts, env.config))(state),
+    }
+    bounds = np.cumsum([0] + [e.seeds * episodes for e in entrants])
+    return [
+        {name: v[lo:hi].reshape(e.seeds, episodes, *v.shape[1:]) for name, v in out.items()}
+        for e, lo, hi in zip(entrants, bounds[:-1], bounds[1:])
+    ]
+
+
+def play(
+    env: SwarmEnv,
+    bank: BankGenerator,
+    entrants: Sequence[Entrant],
+    keys: Sequence[jax.Array],
+    episodes: int,
+    record: Sequence[tuple[int, int, int]] = (),
+) -> tuple[list[dict], tuple[jnp.ndarray, Any]]:
+    """Every seed of every entrant, ``episodes`` episodes each (episode ``i`` on bank scenario
+    ``i mod S``), as one batch in one ``lax.while_loop`` until every episode has ended. Pure JAX:
+    it runs inside ``jit`` and ``vmap`` (:func:`play_in_blocks` plays the same from the host).
+
+    One batch compiles the simulator once for any mix of policies; each policy acts on its own
+    slice of the batch. Seed ``s`` of an entrant plays exactly what a lone :func:`rollout` of its
+    ``keys[s]`` plays.
+
+    Args:
+        keys: ``[seeds]`` PRNG keys of each entrant.
+        record: ``(entrant, seed, episode)`` of episodes whose orders to record for a replay.
+
+    Returns:
+        ``(outs, (orders, finals))``: one dict per entrant of ``[seeds, episodes, ...]`` arrays
+        (``success``, ``reward``, ``survival``, ``time_s``, ``decisions`` and the critical path of
+        :func:`~swarmjax.env.timeline.episode_facts`: ``split_s`` ``[seeds, episodes, 5]``,
+        ``failure_cause`` ...), and for the recorded episodes their orders
+        ``i32[R, MAX_ORDERS, 4]`` (:func:`record_orders`) and final states (leading axis ``R``).
+    """
+    reset_keys, params, act_keys = _episode_inputs(env, entrants, keys, episodes)
+    index = jnp.asarray(_scenario_index(entrants, episodes, bank.num_scenarios))
+    state, ts = jax.vmap(lambda k, p, i: env.reset_to(k, p, bank.get(i)))(reset_keys, params, index)
+    act = _actor(entrants, episodes)
+    recorded = jnp.asarray(_flat_episodes(entrants, episodes, record), jnp.int32)
     pick = lambda tree: jax.tree.map(lambda x: x[recorded], tree)  # noqa: E731
 
     def body(carry):
@@ -155,20 +215,145 @@ def play(
         return new_state, ts, keys, orders
 
     orders = jnp.zeros((len(record), MAX_ORDERS, 4), jnp.int32)
-    state, _, _, orders = jax.lax.while_loop(lambda c: ~jnp.all(c[0].done), body, (state, ts, group_keys, orders))
-    out = {
-        "success": state.search.rescued,
-        "reward": jax.vmap(env.final_reward)(state),
-        "survival": jax.vmap(env.survival)(state),
-        "time_s": state.time,
-        "decisions": state.steps,
-        **jax.vmap(functools.partial(episode_facts, env.config))(state),
-    }
-    outs = [
-        {name: v[lo:hi].reshape(e.seeds, episodes, *v.shape[1:]) for name, v in out.items()}
-        for e, lo, hi in zip(entrants, bounds[:-1], bounds[1:])
-    ]
-    return outs, (orders, pick(state))
+    carry = (state, ts, _group_keys(entrants, act_keys), orders)
+    state, _, _, orders = jax.lax.while_loop(lambda c: ~jnp.all(c[0].done), body, carry)
+    return _outcomes(env, entrants, episodes, state), (orders, pick(state))
+
+
+class _Simulator:
+    """The simulator's reset and step over a block of episodes, compiled once per block size for
+    one map and config and shared by every :func:`play_in_blocks` of the process on them."""
+
+    def __init__(self, env: SwarmEnv):
+        def reset(keys, params, scenarios):
+            state, ts = jax.vmap(env.reset_to)(keys, params, scenarios)
+            return state, ts.observation
+
+        def step(state, action):
+            state, ts = jax.vmap(env.step)(state, action)
+            return state, ts.observation  # the rest of the time step is never computed
+
+        self.reset, self.step = cpu_tuned_jit(reset), cpu_tuned_jit(step)
+
+
+#: The shared simulators by map content and config, the most recently used last.
+_SIMULATORS: dict[tuple, _Simulator] = {}
+#: How many maps' (and configs') simulators a process keeps; the least recently used goes first.
+_SIMULATORS_KEPT = 4
+
+
+def _draws_no_scenario(_key: jax.Array):
+    raise SwarmjaxError("the shared simulator programs take their scenarios from the batch, never from a generator")
+
+
+def _simulator(env: SwarmEnv) -> _Simulator:
+    """The shared :class:`_Simulator` of ``env``'s map and config. Environments are told apart by
+    their map's arrays, not by identity: a study builds one environment per bank on the same map."""
+    digest = hashlib.sha1()
+    for leaf in jax.tree.leaves(env.city):
+        x = np.asarray(leaf)
+        digest.update(f"{x.dtype}{x.shape}".encode())
+        digest.update(np.ascontiguousarray(x).tobytes())
+    key = (digest.hexdigest(), env.config)
+    simulator = _SIMULATORS.pop(key, None)
+    if simulator is None:
+        simulator = _Simulator(SwarmEnv(env.city, env.config, _draws_no_scenario))
+    _SIMULATORS[key] = simulator
+    while len(_SIMULATORS) > _SIMULATORS_KEPT:
+        del _SIMULATORS[next(iter(_SIMULATORS))]
+    return simulator
+
+
+def play_in_blocks(
+    env: SwarmEnv,
+    bank: BankGenerator,
+    entrants: Sequence[Entrant],
+    keys: Sequence[jax.Array],
+    episodes: int,
+    record: Sequence[tuple[int, int, int]] = (),
+) -> tuple[list[dict], tuple[jnp.ndarray, Any]]:
+    """:func:`play`, driven from the host: the same episodes, keys and outcomes, with the
+    simulator's reset and step compiled once per map and config for the whole process.
+
+    The flat batch is cut into blocks of :data:`EPISODE_BLOCK` episodes (the last padded with
+    copies of the batch's last episode, stepped but never counted); the policies act on the whole
+    batch at once, in a program of this call's own (its entrants' policies), and each block whose
+    episodes have not all ended is stepped by the shared program. A study's sensitivity map and
+    its test stage thus compile the simulator once between them. Entrants' ``policy_params`` and
+    ``talents`` are the programs' arguments, not constants compiled into them.
+    """
+    n = sum(e.seeds for e in entrants) * episodes
+    size = min(EPISODE_BLOCK, n)
+    blocks = -(-n // size)
+    real = [min(size, n - b * size) for b in range(blocks)]
+    simulator = _simulator(env)
+    where = [divmod(i, size) for i in _flat_episodes(entrants, episodes, record)]
+
+    def pad(x):  # [n, ...] -> [blocks * size, ...], repeating the last episode
+        return jnp.concatenate([x, jnp.repeat(x[-1:], blocks * size - n, axis=0)])
+
+    def to_blocks(tree: Any) -> list:
+        padded = jax.tree.map(lambda x: pad(x).reshape(blocks, size, *x.shape[1:]), tree)
+        return [jax.tree.map(lambda x: x[b], padded) for b in range(blocks)]
+
+    def from_blocks(trees: list) -> Any:
+        return jax.tree.map(lambda *xs: jnp.concatenate(xs)[:n], *trees)
+
+    def with_arguments(policy_params: list, talents: list) -> list[Entrant]:
+        return [dataclasses.replace(e, policy_params=p, talents=t) for e, p, t in zip(entrants, policy_params, talents)]
+
+    @cpu_tuned_jit
+    def block_inputs(talents: list, keys: list, scenarios, index: jnp.ndarray, b: jnp.ndarray):
+        """Block ``b``'s reset keys, params and scenarios (bank ``scenarios`` and the block's
+        ``index`` are arguments, so no bank is compiled into the program), and the acting keys."""
+        mine = with_arguments([None] * len(entrants), talents)
+        reset_keys, params, act_keys = _episode_inputs(env, mine, keys, episodes)
+        if not jax.dtypes.issubdtype(reset_keys.dtype, jax.dtypes.prng_key):
+            reset_keys = jax.random.wrap_key_data(reset_keys)  # the same bits, as the shared programs take them
+        mine = jax.tree.map(lambda x: jax.lax.dynamic_slice_in_dim(pad(x), b * size, size), (reset_keys, params))
+        return (*mine, jax.tree.map(lambda x: x[index], scenarios)), _group_keys(entrants, act_keys)
+
+    @cpu_tuned_jit
+    def act(policy_params: list, observations: list, keys: list):
+        actions, keys = _actor(with_arguments(policy_params, [None] * len(entrants)), episodes)(
+            from_blocks(observations), keys
+        )
+        return to_blocks(actions), keys
+
+    @cpu_tuned_jit
+    def pick(states: list):
+        return jax.tree.map(lambda *xs: jnp.stack([xs[b][i] for b, i in where]), *states)
+
+    @cpu_tuned_jit
+    def record_step(before, states: list, orders: jnp.ndarray):
+        after = pick(states)
+        return jax.vmap(record_orders)(before, after, orders), after
+
+    @cpu_tuned_jit
+    def finish(states: list) -> list[dict]:
+        return _outcomes(env, entrants, episodes, from_blocks(states))
+
+    index = _scenario_index(entrants, episodes, bank.num_scenarios)
+    index = np.concatenate([index, np.repeat(index[-1:], blocks * size - n)]).reshape(blocks, size)
+    talents, keys = [e.talents for e in entrants], list(keys)
+    states, observations = [], []
+    for b in range(blocks):
+        inputs, group_keys = block_inputs(talents, keys, bank.bank, device_array(index[b]), device_array(b, np.int32))
+        state, observation = simulator.reset(*inputs)
+        states.append(state)
+        observations.append(observation)
+    orders = device_array(np.zeros((len(record), MAX_ORDERS, 4), np.int32))
+    before = pick(states) if record else None
+    running = [b for b in range(blocks) if not np.asarray(states[b].done)[: real[b]].all()]
+    policy_params = [e.policy_params for e in entrants]
+    while running:
+        actions, group_keys = act(policy_params, observations, group_keys)
+        for b in running:
+            states[b], observations[b] = simulator.step(states[b], actions[b])
+        if record:
+            orders, before = record_step(before, states, orders)
+        running = [b for b in running if not np.asarray(states[b].done)[: real[b]].all()]
+    return finish(states), (orders, pick(states) if record else None)
 
 
 def _policy_groups(entrants: Sequence[Entrant]) -> list[list[int]]:
@@ -210,7 +395,7 @@ def evaluate_entrants(
     replay: Mapping[str, tuple[int, int]] | None = None,
     keep_outcomes: bool = False,
 ) -> dict[str, dict]:
-    """:func:`evaluate` of several policies in one compiled program: ``{name: result}``.
+    """:func:`evaluate` of several policies as one batch (:func:`play_in_blocks`): ``{name: result}``.
 
     Every entrant's seeds get the keys ``jax.random.split(key, seeds)``, so the entrants meet the
     same episodes and each result equals the entrant's own :func:`evaluate` with that key.
@@ -238,12 +423,7 @@ def evaluate_entrants(
     group = list(entrants.values())
     keys = [jax.random.split(key, e.seeds) for e in group]
 
-    @cpu_tuned_jit
-    def run(policy_params: list, keys: list) -> tuple[list[dict], tuple]:
-        traced = [dataclasses.replace(e, policy_params=p) for e, p in zip(group, policy_params)]
-        return play(env, bank, traced, keys, episodes, record)
-
-    outs, (orders, finals) = run([e.policy_params for e in group], keys)
+    outs, (orders, finals) = play_in_blocks(env, bank, group, keys, episodes, record)
     outs, orders = jax.tree.map(np.asarray, outs), np.asarray(orders)
     per_seed = {
         name: [{metric: v[s] for metric, v in out.items()} for s in range(entrant.seeds)]

@@ -28,14 +28,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax._compile import cpu_tuned_jit
+from swarmjax._compile import device_array
 from swarmjax.env.baselines import greedy_policy
 from swarmjax.env.env import SwarmEnv
 from swarmjax.env.types import TALENT_NAMES, TALENT_RANGE
 from swarmjax.errors import SwarmjaxError
 from swarmjax.scenario.generator import BankGenerator
 from swarmjax.study.critical_path import critical_path_summary
-from swarmjax.study.evaluate import Entrant, play
+from swarmjax.study.evaluate import Entrant, play_in_blocks
 from swarmjax.study.intervals import StratifiedBootstrap
 
 
@@ -108,17 +108,13 @@ def greedy_outcomes(
     env: SwarmEnv, bank: BankGenerator, talents, key: jax.Array, episodes: int
 ) -> dict[str, np.ndarray]:
     """The greedy commander flying each of the ``M`` talent points, all on the same ``episodes``
-    episodes (paired), in one program: ``success bool[M, episodes]``, ``reward f32[M, episodes]`` and
+    episodes (paired), as one batch: ``success bool[M, episodes]``, ``reward f32[M, episodes]`` and
     the rest of :func:`~swarmjax.study.evaluate.play`'s per-episode arrays (the critical path's too)."""
-    talents = jnp.asarray(talents, jnp.float32)
+    talents = device_array(talents, np.float32)
     same_episodes = jnp.broadcast_to(key, (talents.shape[0],) + key.shape)
 
-    @cpu_tuned_jit
-    def run(talents, keys):  # the talents are an argument, not constants folded into the program
-        entrant = Entrant(lambda _pp, k, obs: greedy_policy(k, obs), seeds=talents.shape[0], talents=talents)
-        return play(env, bank, [entrant], [keys], episodes)
-
-    (out,), _ = run(talents, same_episodes)
+    entrant = Entrant(lambda _pp, k, obs: greedy_policy(k, obs), seeds=talents.shape[0], talents=talents)
+    (out,), _ = play_in_blocks(env, bank, [entrant], [same_episodes], episodes)
     out = {name: np.asarray(v) for name, v in out.items()}
     return {**out, "success": out["success"].astype(bool), "reward": out["reward"].astype(np.float64)}
 
