@@ -73,8 +73,10 @@ class Entrant:
 #: Episodes per call of the simulator's reset and step programs when :func:`play_in_blocks` runs
 #: a batch from the host. Those two programs are compiled once per map and config and shared by
 #: every batch of at least this many episodes (a study's sensitivity map and its test stage); a
-#: smaller batch is one block of its own size.
+#: smaller batch is one block of its size rounded up to :data:`BLOCK_QUANTUM` episodes, so small
+#: batches of about one size share theirs too.
 EPISODE_BLOCK = 512
+BLOCK_QUANTUM = 64
 
 
 def _episode_inputs(
@@ -283,7 +285,7 @@ def play_in_blocks(
     ``talents`` are the programs' arguments, not constants compiled into them.
     """
     n = sum(e.seeds for e in entrants) * episodes
-    size = min(EPISODE_BLOCK, n)
+    size = min(EPISODE_BLOCK, -(-n // BLOCK_QUANTUM) * BLOCK_QUANTUM)
     blocks = -(-n // size)
     real = [min(size, n - b * size) for b in range(blocks)]
     simulator = _simulator(env)
