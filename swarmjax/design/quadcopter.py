@@ -242,7 +242,8 @@ def fit_sweep_power(designs, sweep_speed: float = SWEEP_SPEED_MPS) -> tuple[np.n
     of their talents (:data:`SWEEP_POWER_TERMS`), so the mission simulator, which sees talents and
     not designs, can spend range while sweeping. Returns ``(coef f64[4], r2)``."""
     designs = jnp.asarray(designs, jnp.float32)
-    ratio = np.asarray(jax.vmap(lambda x: sweep_power_ratio(x, sweep_speed))(designs), np.float64)
+    # One program: run op by op, the vmapped model would compile every operation on its own.
+    ratio = np.asarray(jax.jit(jax.vmap(lambda x: sweep_power_ratio(x, sweep_speed)))(designs), np.float64)
     t = np.asarray(batch_talents(designs), np.float64)
     features = np.stack([np.ones(len(t)), t[:, 0], t[:, 1], t[:, 2] / 1000.0], axis=1)
     coef = np.linalg.lstsq(features, ratio, rcond=None)[0]
