@@ -274,8 +274,10 @@ def play_in_blocks(
     episodes: int,
     record: Sequence[tuple[int, int, int]] = (),
 ) -> tuple[list[dict], tuple[jnp.ndarray, Any]]:
-    """:func:`play`, driven from the host: the same episodes, keys and outcomes, with the
-    simulator's reset and step compiled once per map and config for the whole process.
+    """:func:`play`, driven from the host, with the simulator's reset and step compiled once per
+    map and config for the whole process: the same episodes with the same keys, and the same
+    successes, decisions and failure causes; times and rewards may differ from :func:`play`'s in
+    the last bits of a float32, since the step is compiled apart from the policies.
 
     The flat batch is cut into blocks of :data:`EPISODE_BLOCK` episodes (the last padded with
     copies of the batch's last episode, stepped but never counted); the policies act on the whole
