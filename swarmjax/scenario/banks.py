@@ -68,6 +68,8 @@ def _attach_all(city: CityMap, scenarios: Scenario) -> Scenario:
         for i in range(0, size, ROUTE_BLOCK)
     ]
     return jax.tree.map(lambda *parts: device_array(np.concatenate(parts)[:size]), *blocks)
+
+
 # The sampler runs once per bank, so its compilation is what costs: it is compiled for that. The
 # keys are made from the seeds inside it, where they cost no program of their own.
 _draw_all = cpu_tuned_jit(
